@@ -1,0 +1,5 @@
+"""``graphseam family``: being written (placeholder so the CLI parser can be built)."""
+
+
+def register(sub) -> None:
+    pass

@@ -1,0 +1,50 @@
+"""Mesh file formats. :func:`load_mesh` picks the reader by file extension."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import MeshError
+from ..mesh import Mesh
+
+MESH_SUFFIXES = (".obj", ".ply", ".gltf", ".glb")
+
+
+def load_mesh(path: str | Path, group: str | None = None) -> Mesh:
+    """Load a triangle mesh (OBJ, PLY, glTF, GLB). ``group`` selects one OBJ group.
+
+    Raises :class:`~core.errors.MeshError` naming the file and the problem.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise MeshError(path, "file not found")
+    if path.is_dir():
+        raise MeshError(path, "is a folder, not a mesh file")
+    suffix = path.suffix.lower()
+    if suffix == ".obj":
+        from .obj import read_obj
+        mesh = read_obj(path, group=group)
+    elif suffix == ".ply":
+        from .ply import read_ply
+        mesh = read_ply(path)
+    elif suffix in (".gltf", ".glb"):
+        from .gltf import read_gltf
+        mesh = read_gltf(path)
+    else:
+        raise MeshError(path, f"unsupported file type {suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
+    if group is not None and suffix != ".obj":
+        raise MeshError(path, "--group applies to OBJ files only")
+    from .validate import validate_mesh
+    return validate_mesh(mesh, path)
+
+
+def find_mesh_files(paths) -> list[Path]:
+    """Expand files and folders (searched recursively) into a sorted list of mesh files."""
+    out: list[Path] = []
+    for p in paths:
+        p = Path(p)
+        if p.is_dir():
+            out += sorted(q for q in p.rglob("*") if q.suffix.lower() in MESH_SUFFIXES and q.is_file())
+        else:
+            out.append(p)
+    return out
