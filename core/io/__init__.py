@@ -11,7 +11,8 @@ MESH_SUFFIXES = (".obj", ".ply", ".gltf", ".glb")
 
 
 def load_mesh(path: str | Path, group: str | None = None) -> Mesh:
-    """Load a triangle mesh (OBJ, PLY, glTF, GLB). ``group`` selects one OBJ group.
+    """Load a triangle mesh (OBJ, PLY, glTF, GLB). ``group`` selects one OBJ group (``g`` name) or the glTF mesh
+    instances whose node or mesh has that name.
 
     Raises :class:`~core.errors.MeshError` naming the file and the problem.
     """
@@ -29,11 +30,11 @@ def load_mesh(path: str | Path, group: str | None = None) -> Mesh:
         mesh = read_ply(path)
     elif suffix in (".gltf", ".glb"):
         from .gltf import read_gltf
-        mesh = read_gltf(path)
+        mesh = read_gltf(path, group=group)
     else:
         raise MeshError(path, f"unsupported file type {suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
-    if group is not None and suffix != ".obj":
-        raise MeshError(path, "--group applies to OBJ files only")
+    if group is not None and suffix not in (".obj", ".gltf", ".glb"):
+        raise MeshError(path, "--group applies to OBJ and glTF files only")
     from .validate import validate_mesh
     return validate_mesh(mesh, path)
 
