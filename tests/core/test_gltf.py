@@ -69,7 +69,7 @@ def test_write_rejects_other_suffix(tmp_path):
     assert not (tmp_path / "x.obj").exists()
 
 
-def test_uv_convention_is_flipped_v():
+def test_split_corners_duplicates_the_seam_column():
     m = seam_grid(2)
     _, tris, uvs = split_corners(m.faces, m.corner_uvs)
     assert len(uvs) == 9 + 3 and tris.shape == (8, 3)
