@@ -1,0 +1,47 @@
+"""Colour maps of the views, as plain numpy (no Qt): face colours by shell and UV distortion colours."""
+
+from __future__ import annotations
+
+import numpy as np
+
+BASE_RGB = np.array([200, 200, 205], dtype=np.uint8)
+HIGHLIGHT_RGB = np.array([255, 196, 0], dtype=np.uint8)
+FLIP_RGB = np.array([255, 0, 255], dtype=np.uint8)
+
+# A qualitative palette for shells (light enough that seam lines stay visible over it).
+SHELL_PALETTE = np.array([
+    [141, 211, 199], [255, 255, 179], [190, 186, 218], [251, 128, 114], [128, 177, 211], [253, 180, 98],
+    [179, 222, 105], [252, 205, 229], [217, 217, 217], [188, 128, 189], [204, 235, 197], [255, 237, 111],
+], dtype=np.uint8)
+
+
+def face_colors(n_faces: int, shell_of_face: np.ndarray | None, selected_shell: int, show_shells: bool) -> np.ndarray:
+    """``(F, 3)`` uint8: grey, or a palette colour per shell; the selected shell highlighted."""
+    if show_shells and shell_of_face is not None:
+        out = SHELL_PALETTE[np.asarray(shell_of_face) % len(SHELL_PALETTE)]
+    else:
+        out = np.broadcast_to(BASE_RGB, (n_faces, 3)).copy()
+    if selected_shell >= 0 and shell_of_face is not None:
+        out[np.asarray(shell_of_face) == selected_shell] = HIGHLIGHT_RGB
+    return out
+
+
+def log2_ratio(face_ratio: np.ndarray) -> np.ndarray:
+    """``log2(r_f)`` ``(F,)``: 0 for no area distortion, -1 for half the area (compressed), +1 for double."""
+    r = np.asarray(face_ratio, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.log2(np.where(r > 0, r, np.nan))
+    return np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)
+
+
+def symmetric_range(values: np.ndarray, floor: float = 0.25, quantile: float = 0.99) -> float:
+    """Half-width of a colour range centred on 0 covering ``quantile`` of ``|values|`` (at least ``floor``)."""
+    if len(values) == 0:
+        return floor
+    return float(max(np.quantile(np.abs(values), quantile), floor))
+
+
+def bar_args(title: str, fmt: str) -> dict:
+    """pyvista ``scalar_bar_args``: a horizontal bar along the bottom of a view."""
+    return {"title": title, "vertical": False, "position_x": 0.2, "position_y": 0.02, "width": 0.6, "height": 0.07,
+            "title_font_size": 14, "label_font_size": 12, "n_labels": 5, "fmt": fmt}

@@ -1,0 +1,153 @@
+"""Seam controls (slider + number box per parameter, DST, seam source, tools) and the stats panel.
+
+Each control writes to the document and follows it back (signals blocked while it does), so the two never loop.
+"""
+
+from __future__ import annotations
+
+from PySide6 import QtCore, QtWidgets
+
+SLIDER_STEPS = 1000
+
+
+class SliderSpin(QtWidgets.QWidget):
+    """A slider and a number box bound to one value in ``[lo, hi]``."""
+
+    value_changed = QtCore.Signal(float)
+
+    def __init__(self, lo: float, hi: float, decimals: int = 0, parent=None):
+        super().__init__(parent)
+        self.lo, self.hi, self.decimals = lo, hi, decimals
+        layout = QtWidgets.QHBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        self.slider = QtWidgets.QSlider(QtCore.Qt.Horizontal)
+        steps = SLIDER_STEPS if decimals else int(hi - lo)
+        self.slider.setRange(0, steps)
+        self.spin = QtWidgets.QDoubleSpinBox() if decimals else QtWidgets.QSpinBox()
+        if decimals:
+            self.spin.setDecimals(decimals)
+            self.spin.setSingleStep(10 ** -decimals * 10)
+        self.spin.setRange(lo, hi)
+        self.spin.setKeyboardTracking(False)
+        self.spin.setMinimumWidth(70)
+        layout.addWidget(self.slider, 1)
+        layout.addWidget(self.spin)
+        self.slider.valueChanged.connect(self._from_slider)
+        self.spin.valueChanged.connect(self._from_spin)
+
+    def _steps(self) -> int:
+        return self.slider.maximum()
+
+    def _to_slider(self, value: float) -> int:
+        return round((value - self.lo) / (self.hi - self.lo) * self._steps())
+
+    def _from_slider(self, position: int) -> None:
+        value = self.lo + position / self._steps() * (self.hi - self.lo)
+        value = round(value, self.decimals) if self.decimals else int(round(value))
+        with QtCore.QSignalBlocker(self.spin):
+            self.spin.setValue(value)
+        self.value_changed.emit(float(value))
+
+    def _from_spin(self, value: float) -> None:
+        with QtCore.QSignalBlocker(self.slider):
+            self.slider.setValue(self._to_slider(value))
+        self.value_changed.emit(float(value))
+
+    def set_value(self, value: float) -> None:
+        """Show ``value`` without emitting (the model is the source of truth)."""
+        with QtCore.QSignalBlocker(self.slider), QtCore.QSignalBlocker(self.spin):
+            self.spin.setValue(value if self.decimals else int(value))
+            self.slider.setValue(self._to_slider(value))
+
+    def value(self) -> float:
+        return float(self.spin.value())
+
+
+class ControlsPanel(QtWidgets.QWidget):
+    def __init__(self, document, parent=None):
+        super().__init__(parent)
+        self.doc = document
+        form = QtWidgets.QFormLayout(self)
+        self.threshold = SliderSpin(0.0, 1.0, decimals=3)
+        self.skeleton = SliderSpin(0, 10)
+        self.min_shell = SliderSpin(0, 2000)
+        self.dst = QtWidgets.QCheckBox("distortion Steiner tree (DST)")
+        self.source = QtWidgets.QComboBox()
+        self.source.addItems(["prediction", "labels"])
+        self.shells = QtWidgets.QCheckBox("colour shells")
+        form.addRow("seams from", self.source)
+        form.addRow("threshold", self.threshold)
+        form.addRow("skeleton distance", self.skeleton)
+        form.addRow("min shell faces", self.min_shell)
+        form.addRow(self.dst)
+        form.addRow(self.shells)
+        self.tool = QtWidgets.QComboBox()
+        self.tool.addItems(["view", "add", "erase", "path", "brush", "brush_erase"])
+        self.brush = QtWidgets.QDoubleSpinBox()
+        self.brush.setRange(0.5, 50.0)
+        self.brush.setSuffix(" edge lengths")
+        self.metric = QtWidgets.QComboBox()
+        self.metric.addItems(["geodesic", "euclidean"])
+        form.addRow("tool", self.tool)
+        form.addRow("brush radius", self.brush)
+        form.addRow("brush distance", self.metric)
+        self.threshold.value_changed.connect(lambda v: document.set_settings(threshold=v))
+        self.skeleton.value_changed.connect(lambda v: document.set_settings(skeleton_distance=int(v)))
+        self.min_shell.value_changed.connect(lambda v: document.set_settings(min_shell_faces=int(v)))
+        self.dst.toggled.connect(lambda on: document.set_settings(dst=on))
+        self.source.currentTextChanged.connect(document.set_seam_source)
+        self.shells.toggled.connect(document.set_show_shells)
+        self.tool.currentTextChanged.connect(document.set_tool)
+        self.brush.valueChanged.connect(lambda v: document.set_brush(radius=v))
+        self.metric.currentTextChanged.connect(lambda m: document.set_brush(metric=m))
+        document.settings_changed.connect(self.follow)
+        document.tool_changed.connect(self.follow)
+        document.mesh_changed.connect(self.follow)
+        self.follow()
+
+    def follow(self) -> None:
+        s = self.doc.settings
+        self.threshold.set_value(s.threshold)
+        self.skeleton.set_value(s.skeleton_distance)
+        self.min_shell.set_value(s.min_shell_faces)
+        for widget, setter in ((self.dst, lambda: self.dst.setChecked(s.dst)),
+                               (self.source, lambda: self.source.setCurrentText(self.doc.seam_source)),
+                               (self.shells, lambda: self.shells.setChecked(self.doc.show_shells)),
+                               (self.tool, lambda: self.tool.setCurrentText(self.doc.tool)),
+                               (self.brush, lambda: self.brush.setValue(self.doc.brush_radius)),
+                               (self.metric, lambda: self.metric.setCurrentText(self.doc.brush_metric))):
+            with QtCore.QSignalBlocker(widget):
+                setter()
+
+
+STAT_ROWS = (("shells", "shells", "{:d}"), ("seam_edges", "seam edges", "{:d}"),
+             ("seam_length", "seam length", "{:.2f}"), ("area_distortion", "area distortion", "{:.4f}"),
+             ("flips", "flips", "{:d}"), ("tpr", "TPR vs labels", "{:.2%}"), ("fpr", "FPR vs labels", "{:.3%}"),
+             ("f1", "F1 vs labels", "{:.3f}"))
+
+
+class StatsPanel(QtWidgets.QWidget):
+    def __init__(self, document, parent=None):
+        super().__init__(parent)
+        self.doc = document
+        form = QtWidgets.QFormLayout(self)
+        self.values = {}
+        for key, title, _fmt in STAT_ROWS:
+            label = QtWidgets.QLabel("-")
+            label.setObjectName(f"stat_{key}")
+            label.setTextInteractionFlags(QtCore.Qt.TextSelectableByMouse)
+            self.values[key] = label
+            form.addRow(title, label)
+        self.timing = QtWidgets.QLabel("")
+        self.timing.setStyleSheet("color: gray")
+        form.addRow(self.timing)
+        for sig in (document.seams_changed, document.unwrap_changed, document.labels_changed):
+            sig.connect(self.refresh)
+
+    def refresh(self) -> None:
+        stats = self.doc.stats()
+        for key, _title, fmt in STAT_ROWS:
+            value = stats.get(key)
+            self.values[key].setText("-" if value is None else fmt.format(int(value) if "d" in fmt else value))
+        t = self.doc.timings
+        self.timing.setText("  ".join(f"{k} {1000 * v:.0f} ms" for k, v in t.items()))

@@ -1,0 +1,420 @@
+"""The app's one document: mesh, labels, probabilities, settings, seams, unwrap result, model and undo history.
+
+Widgets read its attributes and subscribe to its signals; they never talk to each other. Heavy steps
+(prediction, post-processing + unwrap) run on worker threads; every request bumps a generation number and results
+of older generations are dropped, so the views always show the newest settings.
+
+Seams shown and unwrapped ("current seams") come from ``seam_source``: ``"prediction"`` (the post-processed model
+output) or ``"labels"`` (the artist's labels, which the edit tools change).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+from PySide6 import QtCore, QtGui
+
+from core import edits
+from core.errors import GraphSeamError
+from core.mesh import Mesh
+
+from . import pipeline
+from .pipeline import SeamSettings
+from .workers import Job, JobRunner
+
+DEBOUNCE_MS = 60
+TOOLS = ("view", "add", "erase", "path", "brush", "brush_erase")
+
+
+class SeamEditCommand(QtGui.QUndoCommand):
+    """One :class:`core.edits.SeamEdit` on the undo stack (one click, path or brush stroke)."""
+
+    def __init__(self, document: "Document", edit: edits.SeamEdit):
+        super().__init__(edit.label)
+        self.document = document
+        self.edit = edit
+
+    def redo(self) -> None:
+        self.document._set_labels(edits.apply(self.document.labels, self.edit))
+
+    def undo(self) -> None:
+        self.document._set_labels(edits.revert(self.document.labels, self.edit))
+
+
+class Document(QtCore.QObject):
+    mesh_changed = QtCore.Signal()
+    labels_changed = QtCore.Signal()
+    probabilities_changed = QtCore.Signal()
+    settings_changed = QtCore.Signal()
+    seams_changed = QtCore.Signal()
+    unwrap_changed = QtCore.Signal()
+    selection_changed = QtCore.Signal(int)
+    model_changed = QtCore.Signal()
+    status = QtCore.Signal(str)
+    error = QtCore.Signal(str)
+    idle_changed = QtCore.Signal(bool)
+    tool_changed = QtCore.Signal()
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.mesh: Mesh | None = None
+        self.mesh_path: Path | None = None
+        self.labels: np.ndarray | None = None
+        self.probabilities: np.ndarray | None = None
+        self.settings = SeamSettings()
+        self.seam_source = "prediction"
+        self.seams: np.ndarray | None = None
+        self.shell_count = 0
+        self.shell_of_face: np.ndarray | None = None
+        self.unwrap_result = None
+        self.selected_shell = -1
+        self.model = None
+        self.model_dir: Path | None = None
+        self.undo_stack = QtGui.QUndoStack(self)
+        self.tool = "view"  # one of TOOLS
+        self.brush_radius = 2.0  # in mean edge lengths
+        self.brush_metric = "geodesic"
+        self.show_shells = False
+        self.timings: dict[str, float] = {}
+        self._stroke: list[edits.SeamEdit] = []
+        self._stroke_base: np.ndarray | None = None
+        self._update_generation = 0
+        self._predict_generation = 0
+        self._updates = JobRunner(1, self)
+        self._predictions = JobRunner(1, self)
+        self._debounce = QtCore.QTimer(self)
+        self._debounce.setSingleShot(True)
+        self._debounce.setInterval(DEBOUNCE_MS)
+        self._debounce.timeout.connect(self._start_update)
+
+    # --- mesh and model ----------------------------------------------------------------------------------------
+
+    def open_mesh(self, path: str | Path) -> bool:
+        """Load ``path`` and make it the document's mesh; on a bad file emit :attr:`error` and keep the old one."""
+        try:
+            mesh = pipeline.load_mesh(path)
+            labels = pipeline.initial_labels(mesh)
+        except GraphSeamError as exc:
+            self.error.emit(str(exc))
+            return False
+        self.set_mesh(mesh, Path(path), labels)
+        return True
+
+    def set_mesh(self, mesh: Mesh, path: Path | None = None, labels: np.ndarray | None = None) -> None:
+        self.mesh = mesh
+        self.mesh_path = path
+        self.labels = None if labels is None else np.asarray(labels, dtype=bool).copy()
+        self.probabilities = None
+        self.seams = np.zeros(mesh.n_edges, dtype=bool)
+        self.shell_count, self.shell_of_face = pipeline.shells(mesh, self.seams)
+        self.unwrap_result = None
+        self.selected_shell = -1
+        self.undo_stack.clear()
+        self.seam_source = "prediction" if self.model is not None else ("labels" if labels is not None
+                                                                         else "prediction")
+        self.mesh_changed.emit()
+        self.labels_changed.emit()
+        self.seams_changed.emit()
+        self.request_prediction()
+
+    def set_model(self, model, model_dir: Path | None = None) -> None:
+        self.model = model
+        self.model_dir = None if model_dir is None else Path(model_dir)
+        self.model_changed.emit()
+        if self.mesh is not None:
+            if self.seam_source == "labels" and self.labels is not None and not self.undo_stack.count():
+                self.seam_source = "prediction"
+            self.request_prediction()
+
+    def open_model(self, model_dir: str | Path) -> bool:
+        try:
+            model = pipeline.load_model(model_dir)
+        except GraphSeamError as exc:
+            self.error.emit(str(exc))
+            return False
+        self.set_model(model, Path(model_dir))
+        return True
+
+    # --- prediction and updates --------------------------------------------------------------------------------
+
+    def request_prediction(self) -> None:
+        if self.mesh is None:
+            return
+        if self.model is None:
+            self.request_update(immediate=True)
+            return
+        self._predict_generation += 1
+        gen = self._predict_generation
+        job = Job(_predict_job, self.mesh, self.model,
+                  is_stale=lambda g=gen: g != self._predict_generation)
+        job.signals.message.connect(lambda kind, payload, g=gen: self._on_prediction(g, kind, payload))
+        job.signals.failed.connect(self._on_failed)
+        job.signals.finished.connect(self._emit_idle)
+        self.status.emit("predicting seams...")
+        self._predictions.submit(job)
+        self._emit_idle()
+
+    def _on_prediction(self, gen: int, kind: str, payload) -> None:
+        if gen != self._predict_generation or kind != "done":
+            return
+        probabilities, seconds = payload
+        if len(probabilities) != self.mesh.n_edges:
+            return  # belongs to a mesh that has been replaced
+        self.timings["predict"] = seconds
+        self.probabilities = probabilities
+        self.probabilities_changed.emit()
+        self.request_update(immediate=True)
+
+    def set_settings(self, **changes) -> None:
+        new = dataclasses.replace(self.settings, **changes)
+        if new == self.settings:
+            return
+        self.settings = new
+        self.settings_changed.emit()
+        self.request_update()
+
+    def set_seam_source(self, source: str) -> None:
+        if source not in ("prediction", "labels"):
+            raise ValueError(f"seam source must be 'prediction' or 'labels', got {source!r}")
+        if source == self.seam_source:
+            return
+        if source == "labels" and self.labels is None and self.mesh is not None:
+            self.labels = np.zeros(self.mesh.n_edges, dtype=bool)
+            self.labels_changed.emit()
+        self.seam_source = source
+        self.settings_changed.emit()
+        self.request_update(immediate=True)
+
+    def request_update(self, immediate: bool = False) -> None:
+        """Recompute seams and the UV map from the current settings (debounced unless ``immediate``)."""
+        if self.mesh is None:
+            return
+        self._update_generation += 1  # anything already running is now stale
+        if immediate:
+            self._debounce.stop()
+            self._start_update()
+        else:
+            self._debounce.start()
+        self._emit_idle()
+
+    def _start_update(self) -> None:
+        self._update_generation += 1
+        gen = self._update_generation
+        if self.seam_source == "labels" and self.labels is not None:
+            source = ("labels", self.labels.copy())
+        elif self.probabilities is not None:
+            source = ("prediction", self.probabilities)
+        else:
+            source = ("none", None)
+        job = Job(_update_job, self.mesh, source, self.settings,
+                  is_stale=lambda g=gen: g != self._update_generation)
+        job.signals.message.connect(lambda kind, payload, g=gen: self._on_update(g, kind, payload))
+        job.signals.failed.connect(self._on_failed)
+        job.signals.finished.connect(self._emit_idle)
+        self._updates.submit(job)
+
+    def _on_update(self, gen: int, kind: str, payload) -> None:
+        if gen != self._update_generation:
+            return
+        if kind == "seams":
+            seams, (count, shell_of_face), seconds = payload
+            if len(seams) != self.mesh.n_edges:
+                return
+            self.timings["postprocess"] = seconds
+            self.seams = seams
+            self.shell_count, self.shell_of_face = count, shell_of_face
+            if self.selected_shell >= count:
+                self.selected_shell = -1
+            self.seams_changed.emit()
+        elif kind == "unwrap":
+            result, seconds = payload
+            self.timings["unwrap"] = seconds
+            self.unwrap_result = result
+            self.unwrap_changed.emit()
+            self.status.emit(f"{self.shell_count} shells")
+
+    def _on_failed(self, message: str) -> None:
+        self.error.emit(message)
+        self._emit_idle()
+
+    @property
+    def idle(self) -> bool:
+        return not (self._debounce.isActive() or self._updates.busy or self._predictions.busy)
+
+    def _emit_idle(self) -> None:
+        self.idle_changed.emit(self.idle)
+
+    def wait_idle(self, msecs: int = 30000) -> bool:
+        """Process events until no job is pending (for tests, screenshots and benchmarks)."""
+        timer = QtCore.QElapsedTimer()
+        timer.start()
+        app = QtCore.QCoreApplication.instance()
+        while not self.idle:
+            if timer.elapsed() > msecs:
+                return False
+            app.processEvents(QtCore.QEventLoop.AllEvents, 20)
+            QtCore.QThread.msleep(2)
+        app.processEvents()
+        return True
+
+    # --- selection ---------------------------------------------------------------------------------------------
+
+    def select_shell(self, shell: int) -> None:
+        shell = int(shell)
+        if shell == self.selected_shell:
+            return
+        self.selected_shell = shell
+        self.selection_changed.emit(shell)
+
+    def select_shell_of_face(self, face: int) -> None:
+        if self.shell_of_face is not None and 0 <= face < len(self.shell_of_face):
+            self.select_shell(int(self.shell_of_face[face]))
+
+    # --- tools ---------------------------------------------------------------------------------------------------
+
+    def set_tool(self, tool: str) -> None:
+        if tool not in TOOLS:
+            raise ValueError(f"unknown tool {tool!r} (one of {', '.join(TOOLS)})")
+        self.tool = tool
+        self.tool_changed.emit()
+
+    def set_brush(self, radius: float | None = None, metric: str | None = None) -> None:
+        if radius is not None:
+            self.brush_radius = float(radius)
+        if metric is not None:
+            self.brush_metric = metric
+        self.tool_changed.emit()
+
+    def set_show_shells(self, on: bool) -> None:
+        self.show_shells = bool(on)
+        self.tool_changed.emit()
+
+    def brush_edges(self, vertex: int) -> np.ndarray:
+        radius = self.brush_radius * self.mesh.mean_edge_length
+        return edits.brush_edges(self.mesh, vertex, radius, self.brush_metric)
+
+    # --- seam edits --------------------------------------------------------------------------------------------
+
+    def _editable_labels(self) -> np.ndarray:
+        if self.labels is None:
+            self.labels = np.zeros(self.mesh.n_edges, dtype=bool)
+        return self.labels
+
+    def push_edit(self, edit: edits.SeamEdit | None) -> bool:
+        """Put ``edit`` on the undo stack (applying it); switches the view to the labels."""
+        if edit is None or self.mesh is None:
+            return False
+        self._editable_labels()
+        if self.seam_source != "labels":
+            self.seam_source = "labels"
+            self.settings_changed.emit()
+        self.undo_stack.push(SeamEditCommand(self, edit))
+        return True
+
+    def add_edges(self, edge_ids, value: bool = True) -> bool:
+        return self.push_edit(edits.set_edges(self.mesh, self._editable_labels(), edge_ids, value,
+                                              "add seam" if value else "erase seam"))
+
+    def add_path(self, source_vertex: int, target_vertex: int) -> bool:
+        try:
+            path = edits.shortest_path_edges(self.mesh, source_vertex, target_vertex)
+        except GraphSeamError as exc:
+            self.error.emit(str(exc))
+            return False
+        return self.push_edit(edits.set_edges(self.mesh, self._editable_labels(), path, True, "seam path"))
+
+    def accept_prediction(self) -> bool:
+        """Make the current (post-processed) seams the labels, as one undo step."""
+        if self.mesh is None or self.seams is None:
+            return False
+        return self.push_edit(edits.replace_labels(self.mesh, self._editable_labels(), self.seams,
+                                                   "accept prediction"))
+
+    def begin_stroke(self) -> None:
+        self._stroke = []
+
+    def stroke_dab(self, edge_ids, value: bool) -> None:
+        """Apply part of a brush stroke now (shown at once); the whole stroke becomes one undo step."""
+        if self.mesh is None:
+            return
+        edit = edits.set_edges(self.mesh, self._editable_labels(), edge_ids, value)
+        if edit is None:
+            return
+        if self.seam_source != "labels":
+            self.seam_source = "labels"
+            self.settings_changed.emit()
+        self._stroke.append(edit)
+        self._set_labels(edits.apply(self.labels, edit))
+
+    def end_stroke(self, erase: bool) -> None:
+        stroke, self._stroke = self._stroke, []
+        merged = edits.merge(stroke, "brush erase" if erase else "brush")
+        if stroke:
+            # Roll the dabs back, then push the stroke so the stack owns exactly one step for it.
+            labels = self.labels
+            for e in reversed(stroke):
+                labels = edits.revert(labels, e)
+            self.labels = labels
+        if merged is not None:
+            self.undo_stack.push(SeamEditCommand(self, merged))
+        elif stroke:
+            self._set_labels(self.labels)
+
+    def _set_labels(self, labels: np.ndarray) -> None:
+        self.labels = labels
+        self.labels_changed.emit()
+        if self.seam_source == "labels":
+            # Labels are the seams as they are: show them at once, unwrap in the background.
+            self.seams = labels.copy()
+            self.shell_count, self.shell_of_face = pipeline.shells(self.mesh, self.seams)
+            self.seams_changed.emit()
+            self.request_update()
+
+    # --- figures -----------------------------------------------------------------------------------------------
+
+    def stats(self) -> dict:
+        """Figures for the stats panel: shells, seam length, distortion, flips, and TPR/FPR/F1 vs labels."""
+        out: dict = {}
+        if self.mesh is None:
+            return out
+        out["shells"] = self.shell_count
+        out["seam_edges"] = int(self.seams.sum()) if self.seams is not None else 0
+        if self.unwrap_result is not None:
+            report = self.unwrap_result.report
+            for key in ("seam_length", "area_distortion", "flips"):
+                if key in report:
+                    out[key] = report[key]
+        if self.labels is not None and self.seams is not None and self.seam_source == "prediction":
+            try:
+                m = pipeline.seam_metrics(self.mesh, self.seams, self.labels)
+                out.update({k: m[k] for k in ("tpr", "fpr", "f1") if k in m})
+            except GraphSeamError:
+                pass
+        return out
+
+
+def _predict_job(emit, mesh, model):
+    timer = QtCore.QElapsedTimer()
+    timer.start()
+    probabilities = pipeline.predict(mesh, model)
+    return probabilities, timer.elapsed() / 1000.0
+
+
+def _update_job(emit, mesh, source, settings):
+    timer = QtCore.QElapsedTimer()
+    timer.start()
+    kind, values = source
+    if kind == "labels":
+        seams = values
+    elif kind == "prediction":
+        seams = pipeline.postprocess(mesh, values, settings)
+    else:
+        seams = np.zeros(mesh.n_edges, dtype=bool)
+    shells = pipeline.shells(mesh, seams)
+    emit("seams", (seams, shells, timer.elapsed() / 1000.0))
+    timer.restart()
+    result = pipeline.unwrap(mesh, seams, settings.quality)
+    emit("unwrap", (result, timer.elapsed() / 1000.0))
+    return None

@@ -1,0 +1,333 @@
+"""The main window: 3D view | UV view, controls and stats on the right, the style set on the left.
+
+It wires the action table to handlers, shows errors in a dialog (the window stays usable), accepts dropped mesh
+files, and autosaves seam edits for crash recovery.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from core import edits
+from core.errors import GraphSeamError
+from core.io import MESH_SUFFIXES
+
+from . import pipeline, recovery
+from .actions import ACTIONS
+from .controls import ControlsPanel, StatsPanel
+from .document import Document
+from .style_model import StyleSetModel
+from .style_panel import StylePanel
+from .uv_view import UVView
+from .view3d import MeshView
+
+AUTOSAVE_MS = 1000
+DEMO_SEED = 0
+
+
+class MainWindow(QtWidgets.QMainWindow):
+    def __init__(self, interactive: bool = True, style_root: str | Path | None = None, parent=None):
+        super().__init__(parent)
+        self.interactive = interactive
+        self.errors: list[str] = []
+        self.mesh_key = ""
+        self.setWindowTitle("GraphSeam")
+        self.setAcceptDrops(True)
+        self.doc = Document(self)
+        self.style = StyleSetModel(self.doc, parent=self)
+        self.view3d = MeshView(self.doc)
+        self.uv_view = UVView(self.doc)
+        splitter = QtWidgets.QSplitter(QtCore.Qt.Horizontal)
+        splitter.addWidget(self.view3d)
+        splitter.addWidget(self.uv_view)
+        splitter.setSizes([700, 500])
+        self.setCentralWidget(splitter)
+        self.controls = ControlsPanel(self.doc)
+        self.stats = StatsPanel(self.doc)
+        right = QtWidgets.QWidget()
+        rl = QtWidgets.QVBoxLayout(right)
+        box = QtWidgets.QGroupBox("Seams")
+        QtWidgets.QVBoxLayout(box).addWidget(self.controls)
+        rl.addWidget(box)
+        box = QtWidgets.QGroupBox("Stats")
+        QtWidgets.QVBoxLayout(box).addWidget(self.stats)
+        rl.addWidget(box)
+        rl.addStretch(1)
+        self._dock("Controls", right, QtCore.Qt.RightDockWidgetArea)
+        self.style_panel = StylePanel(self.style)
+        self._dock("Style set", self.style_panel, QtCore.Qt.LeftDockWidgetArea)
+        self.actions = self._build_actions()
+        self.status_label = QtWidgets.QLabel("")
+        self.statusBar().addWidget(self.status_label, 1)
+        self.doc.status.connect(self.status_label.setText)
+        self.doc.error.connect(self.show_error)
+        self.doc.mesh_changed.connect(self._on_mesh)
+        self.doc.settings_changed.connect(self._sync_checks)
+        self.doc.tool_changed.connect(self._sync_checks)
+        self.doc.model_changed.connect(self._on_model)
+        self.doc.undo_stack.indexChanged.connect(lambda _i: self._autosave_timer.start())
+        self._autosave_timer = QtCore.QTimer(self)
+        self._autosave_timer.setSingleShot(True)
+        self._autosave_timer.setInterval(AUTOSAVE_MS)
+        self._autosave_timer.timeout.connect(self.autosave)
+        self.style.open(style_root or recovery.app_home() / "style_set")
+        self.resize(1600, 1000)
+
+    def _dock(self, title: str, widget, area) -> QtWidgets.QDockWidget:
+        dock = QtWidgets.QDockWidget(title, self)
+        dock.setObjectName(title)
+        dock.setWidget(widget)
+        dock.setFeatures(QtWidgets.QDockWidget.DockWidgetMovable | QtWidgets.QDockWidget.DockWidgetFloatable)
+        self.addDockWidget(area, dock)
+        return dock
+
+    def _build_actions(self) -> dict[str, QtGui.QAction]:
+        menus: dict[str, QtWidgets.QMenu] = {}
+        out = {}
+        for spec in ACTIONS:
+            menu = menus.get(spec.menu) or menus.setdefault(spec.menu, self.menuBar().addMenu(spec.menu))
+            action = QtGui.QAction(spec.text, self)
+            action.setObjectName(spec.name)
+            if spec.shortcut:
+                action.setShortcut(QtGui.QKeySequence(spec.shortcut))
+            if spec.tip:
+                action.setStatusTip(spec.tip)
+            action.setCheckable(spec.checkable)
+            handler = getattr(self, spec.handler)
+            if spec.checkable:
+                action.toggled.connect(handler)
+            else:
+                action.triggered.connect(lambda _checked=False, h=handler: h())
+            menu.addAction(action)
+            out[spec.name] = action
+        return out
+
+    # --- errors and status -------------------------------------------------------------------------------------
+
+    def show_error(self, message: str) -> None:
+        self.errors.append(message)
+        if self.interactive:
+            QtWidgets.QMessageBox.critical(self, "GraphSeam", message)
+        else:
+            print(f"graphseam gui: error: {message}", file=sys.stderr)
+
+    # --- files -------------------------------------------------------------------------------------------------
+
+    def open_path(self, path: str | Path) -> bool:
+        if self.doc.open_mesh(path):
+            self.mesh_key = str(Path(path).resolve())
+            return True
+        return False
+
+    def open_demo(self) -> None:
+        try:
+            mesh = pipeline.demo_mesh(DEMO_SEED)
+        except GraphSeamError as exc:
+            self.show_error(str(exc))
+            return
+        self.mesh_key = f"demo:{DEMO_SEED}"
+        self.doc.set_mesh(mesh, None, pipeline.initial_labels(mesh))
+
+    def open_mesh_dialog(self) -> None:
+        pattern = " ".join(f"*{s}" for s in MESH_SUFFIXES)
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open mesh", "", f"Meshes ({pattern})")
+        if path:
+            self.open_path(path)
+
+    def open_model_dialog(self) -> None:
+        path = QtWidgets.QFileDialog.getExistingDirectory(self, "Open model folder")
+        if path:
+            self.doc.open_model(path)
+
+    def open_style_set_dialog(self) -> None:
+        path = QtWidgets.QFileDialog.getExistingDirectory(self, "Open style set folder")
+        if path:
+            self.style.open(path)
+
+    def _final_unwrap(self):
+        doc = self.doc
+        if doc.mesh is None or doc.seams is None:
+            return None
+        try:
+            return pipeline.unwrap(doc.mesh, doc.seams, "final")
+        except GraphSeamError as exc:
+            self.show_error(str(exc))
+            return None
+
+    def export_uv(self, path: str | Path) -> bool:
+        result = self._final_unwrap()
+        if result is None:
+            return False
+        try:
+            pipeline.export_uv_map(path, self.doc.mesh, result)
+        except (GraphSeamError, OSError) as exc:
+            self.show_error(f"{path}: cannot export the UV map ({exc})")
+            return False
+        self.doc.status.emit(f"exported UV map to {path}")
+        return True
+
+    def export_report(self, path: str | Path) -> bool:
+        result = self._final_unwrap()
+        if result is None:
+            return False
+        report = {**result.report, **{k: v for k, v in self.doc.stats().items() if k in ("tpr", "fpr", "f1")}}
+        try:
+            pipeline.write_report(path, report)
+        except OSError as exc:
+            self.show_error(f"{path}: cannot write the report ({exc})")
+            return False
+        return True
+
+    def export_uv_dialog(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Export UV map", "", "OBJ (*.obj);;glTF (*.glb *.gltf)")
+        if path:
+            self.export_uv(path)
+
+    def export_report_dialog(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Export report", "report.json", "JSON (*.json)")
+        if path:
+            self.export_report(path)
+
+    def screenshot_dialog(self) -> None:
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save screenshot", "graphseam.png", "PNG (*.png)")
+        if path:
+            self.save_screenshot(path)
+
+    def save_screenshot(self, path: str | Path) -> bool:
+        self.view3d.plotter.render()
+        self.uv_view.plotter.render()
+        QtWidgets.QApplication.processEvents()
+        return self.grab().save(str(path))
+
+    def dragEnterEvent(self, event) -> None:
+        if self._dropped_mesh(event.mimeData()) is not None:
+            event.acceptProposedAction()
+
+    def dropEvent(self, event) -> None:
+        path = self._dropped_mesh(event.mimeData())
+        if path is not None:
+            event.acceptProposedAction()
+            self.open_path(path)
+
+    @staticmethod
+    def _dropped_mesh(mime) -> str | None:
+        if not mime.hasUrls():
+            return None
+        for url in mime.urls():
+            if url.isLocalFile() and Path(url.toLocalFile()).suffix.lower() in MESH_SUFFIXES:
+                return url.toLocalFile()
+        return None
+
+    # --- edit, tools, view -------------------------------------------------------------------------------------
+
+    def undo(self) -> None:
+        self.doc.undo_stack.undo()
+
+    def redo(self) -> None:
+        self.doc.undo_stack.redo()
+
+    def accept_prediction(self) -> None:
+        self.doc.accept_prediction()
+
+    def clear_path(self) -> None:
+        self.view3d.clear_path()
+
+    def tool_view(self):
+        self.doc.set_tool("view")
+
+    def tool_add(self):
+        self.doc.set_tool("add")
+
+    def tool_erase(self):
+        self.doc.set_tool("erase")
+
+    def tool_path(self):
+        self.doc.set_tool("path")
+
+    def tool_brush(self):
+        self.doc.set_tool("brush")
+
+    def tool_brush_erase(self):
+        self.doc.set_tool("brush_erase")
+
+    def reset_view(self) -> None:
+        self.view3d.reset_view()
+        self.uv_view.reset_view()
+
+    def toggle_shells(self, on: bool) -> None:
+        self.doc.set_show_shells(on)
+
+    def toggle_labels(self, on: bool) -> None:
+        self.doc.set_seam_source("labels" if on else "prediction")
+
+    def _sync_checks(self) -> None:
+        for name, value in (("show_shells", self.doc.show_shells), ("show_labels", self.doc.seam_source == "labels")):
+            action = self.actions[name]
+            with QtCore.QSignalBlocker(action):
+                action.setChecked(value)
+
+    # --- style set ---------------------------------------------------------------------------------------------
+
+    def add_to_style_set(self) -> None:
+        self.style.add_current()
+
+    def retrain(self) -> None:
+        self.style.retrain()
+
+    def cancel_training(self) -> None:
+        self.style.cancel()
+
+    # --- document events ---------------------------------------------------------------------------------------
+
+    def _on_mesh(self) -> None:
+        mesh = self.doc.mesh
+        self.setWindowTitle(f"GraphSeam - {Path(mesh.name).name}")
+        self._sync_checks()
+
+    def _on_model(self) -> None:
+        d = self.doc.model_dir
+        self.doc.status.emit(f"model: {d if d else 'none'}")
+
+    # --- crash recovery ----------------------------------------------------------------------------------------
+
+    def autosave(self) -> None:
+        doc = self.doc
+        if doc.mesh is None or doc.labels is None or not self.mesh_key:
+            return
+        if doc.undo_stack.isClean():
+            recovery.clear_recovery()
+        else:
+            recovery.save_recovery(self.mesh_key, doc.mesh, doc.labels)
+
+    def offer_recovery(self) -> bool:
+        """If a previous session left unsaved edits, ask whether to restore them (as one undoable step)."""
+        saved = recovery.load_recovery()
+        if saved is None:
+            return False
+        answer = QtWidgets.QMessageBox.question(
+            self, "GraphSeam", f"GraphSeam did not close cleanly. Restore the unsaved seam edits on "
+                               f"{saved.mesh_key}?")
+        if answer != QtWidgets.QMessageBox.Yes:
+            recovery.clear_recovery()
+            return False
+        if saved.mesh_key.startswith("demo:"):
+            self.open_demo()
+        elif not self.open_path(saved.mesh_key):
+            return False
+        if not saved.matches(self.doc.mesh):
+            self.show_error(f"{saved.mesh_key}: the mesh changed since the edits were saved; not restored")
+            return False
+        return self.doc.push_edit(edits.replace_labels(self.doc.mesh, self.doc._editable_labels(), saved.labels,
+                                                       "restore unsaved edits"))
+
+    def closeEvent(self, event) -> None:
+        self.style.cancel()
+        self.style.wait(30000)
+        self.doc.wait_idle(30000)
+        recovery.clear_recovery()  # a clean exit: nothing to recover
+        self.view3d.close()
+        self.uv_view.close()
+        super().closeEvent(event)

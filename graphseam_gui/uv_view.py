@@ -1,0 +1,138 @@
+"""The UV view: packed shells in the unit square, faces coloured by log2 of the area ratio r_f.
+
+Diverging map (compression blue, stretch red, white at r_f = 1) over a symmetric range; flipped faces drawn in
+magenta. A click selects the shell under the cursor (the same selection as the 3D view).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyvista as pv
+import vtk
+from pyvistaqt import QtInteractor
+from PySide6 import QtCore, QtWidgets
+
+from .colors import FLIP_RGB, HIGHLIGHT_RGB, bar_args, log2_ratio, symmetric_range
+
+CLICK_SLOP_PX = 4
+
+
+def uv_polydata(corner_uvs: np.ndarray) -> pv.PolyData:
+    """One triangle per face with its own three corner points ``(F*3, 3)``, z = 0; cell f is face f."""
+    n = len(corner_uvs)
+    points = np.zeros((n * 3, 3))
+    points[:, :2] = corner_uvs.reshape(-1, 2)
+    cells = np.column_stack([np.full(n, 3), np.arange(n * 3).reshape(n, 3)]).ravel()
+    return pv.PolyData(points, cells)
+
+
+class UVView(QtWidgets.QWidget):
+    def __init__(self, document, parent=None):
+        super().__init__(parent)
+        self.doc = document
+        layout = QtWidgets.QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        self.plotter = QtInteractor(self)
+        self.plotter.set_background("#1e1f22")
+        self.plotter.enable_image_style()  # pan and zoom, no rotation
+        self.plotter.enable_parallel_projection()
+        layout.addWidget(self.plotter.interactor)
+        self.poly = None
+        self.actor = None
+        self.picker = vtk.vtkCellPicker()
+        self.picker.SetTolerance(0.0)
+        self.picker.PickFromListOn()
+        self._press_pos = None
+        self.plotter.interactor.installEventFilter(self)
+        document.mesh_changed.connect(self.on_mesh)
+        document.unwrap_changed.connect(self.on_unwrap)
+        document.selection_changed.connect(lambda _s: self.on_selection())
+        document.seams_changed.connect(self.on_selection)
+
+    def on_mesh(self) -> None:
+        self.plotter.clear_actors()
+        for name in list(getattr(self.plotter, "scalar_bars", {}).keys()):
+            self.plotter.remove_scalar_bar(name)
+        self.poly = self.actor = None
+        square = pv.PolyData(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]]),
+                             lines=np.array([5, 0, 1, 2, 3, 0]))
+        self.plotter.add_mesh(square, color="#6b6f76", line_width=1, name="unit-square", pickable=False)
+        self.plotter.render()
+
+    def on_unwrap(self) -> None:
+        result = self.doc.unwrap_result
+        if result is None:
+            return
+        values = log2_ratio(result.face_ratio)
+        limit = symmetric_range(values)
+        poly = uv_polydata(np.asarray(result.corner_uvs))
+        poly.cell_data["log2 area ratio"] = values.astype(np.float32)
+        first = self.actor is None
+        self.poly = poly
+        self.actor = self.plotter.add_mesh(
+            poly, scalars="log2 area ratio", cmap="coolwarm", clim=(-limit, limit), name="uv", reset_camera=False,
+            pickable=True, scalar_bar_args=bar_args("log2 area ratio", "%.2f"))
+        self.picker.InitializePickList()
+        self.picker.AddPickList(self.actor)
+        flipped = np.flatnonzero(np.asarray(result.flipped))
+        if len(flipped):
+            self.plotter.add_mesh(uv_polydata(np.asarray(result.corner_uvs)[flipped]), color=FLIP_RGB / 255.0,
+                                  name="flips", reset_camera=False, pickable=False)
+        else:
+            self.plotter.remove_actor("flips")
+        self.on_selection(render=False)
+        if first:
+            self.reset_view()
+        self.plotter.render()
+
+    def on_selection(self, render: bool = True) -> None:
+        result = self.doc.unwrap_result
+        shell = self.doc.selected_shell
+        shell_of_face = self.doc.shell_of_face
+        if result is None or shell < 0 or shell_of_face is None or len(result.corner_uvs) != len(shell_of_face):
+            self.plotter.remove_actor("selection")
+        else:
+            faces = np.flatnonzero(shell_of_face == shell)
+            outline = uv_polydata(np.asarray(result.corner_uvs)[faces]).extract_feature_edges(
+                boundary_edges=True, feature_edges=False, manifold_edges=False, non_manifold_edges=False)
+            if outline.n_points == 0:
+                outline = uv_polydata(np.asarray(result.corner_uvs)[faces])
+            self.plotter.add_mesh(outline, color=HIGHLIGHT_RGB / 255.0, line_width=3, name="selection",
+                                  reset_camera=False, pickable=False)
+        if render:
+            self.plotter.render()
+
+    def reset_view(self) -> None:
+        self.plotter.view_xy()
+        self.plotter.reset_camera()
+        self.plotter.render()
+
+    def pick_face(self, x: float, y: float) -> int:
+        if self.actor is None:
+            return -1
+        ratio = self.plotter.interactor.devicePixelRatioF()
+        height = self.plotter.interactor.height()
+        if not self.picker.Pick(x * ratio, (height - y) * ratio, 0, self.plotter.renderer):
+            return -1
+        return int(self.picker.GetCellId())
+
+    def click(self, x: float, y: float) -> None:
+        face = self.pick_face(x, y)
+        if face < 0:
+            self.doc.select_shell(-1)
+        else:
+            self.doc.select_shell_of_face(face)  # shells are numbered as in the document (both views agree)
+
+    def eventFilter(self, obj, event) -> bool:
+        kind = event.type()
+        if kind == QtCore.QEvent.MouseButtonPress and event.button() == QtCore.Qt.LeftButton:
+            self._press_pos = event.position()
+        elif kind == QtCore.QEvent.MouseButtonRelease and event.button() == QtCore.Qt.LeftButton:
+            if self._press_pos is not None and (event.position() - self._press_pos).manhattanLength() <= CLICK_SLOP_PX:
+                self.click(event.position().x(), event.position().y())
+            self._press_pos = None
+        return False
+
+    def close(self) -> bool:
+        self.plotter.close()
+        return super().close()

@@ -1,0 +1,236 @@
+"""The 3D view: shaded mesh, every edge coloured by seam probability, current seams as thick lines, picking.
+
+The edge line actor holds one line cell per canonical edge, in order, so a picked cell id is an edge id
+(:func:`cell_to_edge` is the one conversion). Clicking without dragging in the view tool selects a shell; in the
+edit tools the left button edits instead of orbiting.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyvista as pv
+import vtk
+from pyvistaqt import QtInteractor
+from PySide6 import QtCore, QtWidgets
+
+from core.edits import nearest_vertex
+
+from .colors import bar_args, face_colors
+
+SEAM_COLOR = (0.86, 0.08, 0.24)
+PATH_COLOR = (1.0, 0.55, 0.0)
+CLICK_SLOP_PX = 4
+
+
+def cell_to_edge(cell_id: int, n_edges: int) -> int:
+    """Canonical edge id of a picked cell of the edge line actor (cell i is edge i); -1 when out of range."""
+    return int(cell_id) if 0 <= cell_id < n_edges else -1
+
+
+def lines_cells(edges: np.ndarray) -> np.ndarray:
+    """VTK line connectivity ``[2, a, b, 2, c, d, ...]`` for ``edges (K, 2)``."""
+    out = np.empty((len(edges), 3), dtype=np.int64)
+    out[:, 0] = 2
+    out[:, 1:] = edges
+    return out.ravel()
+
+
+class MeshView(QtWidgets.QWidget):
+    def __init__(self, document, parent=None):
+        super().__init__(parent)
+        self.doc = document
+        layout = QtWidgets.QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        self.plotter = QtInteractor(self)
+        self.plotter.set_background("#2b2d31")
+        layout.addWidget(self.plotter.interactor)
+        self.surface = self.edges_poly = self.seams_poly = None
+        self.surface_actor = self.edges_actor = self.seams_actor = self.marker_actor = None
+        self._press_pos = None
+        self._path_start = -1
+        self._stroking = False
+        self.picker = vtk.vtkCellPicker()
+        self.picker.SetTolerance(0.004)
+        self.picker.PickFromListOn()
+        self.plotter.interactor.installEventFilter(self)
+        document.mesh_changed.connect(self.on_mesh)
+        document.probabilities_changed.connect(self.on_probabilities)
+        document.seams_changed.connect(self.on_seams)
+        document.selection_changed.connect(lambda _s: self.on_faces())
+        document.tool_changed.connect(self.on_faces)
+
+    # --- drawing -----------------------------------------------------------------------------------------------
+
+    def on_mesh(self) -> None:
+        mesh = self.doc.mesh
+        p = self.plotter
+        p.clear_actors()
+        if hasattr(p, "scalar_bars"):
+            for name in list(p.scalar_bars.keys()):
+                p.remove_scalar_bar(name)
+        faces = np.column_stack([np.full(mesh.n_faces, 3), mesh.faces]).ravel()
+        self.surface = pv.PolyData(mesh.vertices, faces)
+        self.surface.cell_data["rgb"] = face_colors(mesh.n_faces, None, -1, False)
+        self.surface_actor = p.add_mesh(self.surface, scalars="rgb", rgb=True, show_edges=False,
+                                        smooth_shading=False, name="surface", reset_camera=False,
+                                        pickable=True)
+        self.edges_poly = pv.PolyData(mesh.vertices, lines=lines_cells(mesh.edges))
+        self.edges_poly.cell_data["seam probability"] = np.zeros(mesh.n_edges, dtype=np.float32)
+        self.edges_actor = p.add_mesh(self.edges_poly, scalars="seam probability", cmap="viridis", clim=(0, 1),
+                                      line_width=1.5, name="edges", reset_camera=False,
+                                      scalar_bar_args=bar_args("seam probability", "%.1f"))
+        self.seams_poly = pv.PolyData(mesh.vertices, lines=np.zeros(0, dtype=np.int64))
+        self.seams_actor = p.add_mesh(self.seams_poly, color=SEAM_COLOR, line_width=5, name="seams",
+                                      reset_camera=False, render_lines_as_tubes=False)
+        self.picker.InitializePickList()
+        self.picker.AddPickList(self.edges_actor)
+        self.picker.AddPickList(self.surface_actor)
+        self._path_start = -1
+        self.reset_view()
+        self.on_probabilities()
+        self.on_seams()
+
+    def on_probabilities(self) -> None:
+        if self.edges_poly is None:
+            return
+        probs = self.doc.probabilities
+        values = np.zeros(self.doc.mesh.n_edges, np.float32) if probs is None else probs
+        self.edges_poly.cell_data["seam probability"][:] = values
+        self.edges_poly.Modified()
+        self.edges_actor.SetVisibility(probs is not None)
+        self.plotter.render()
+
+    def on_seams(self) -> None:
+        if self.seams_poly is None or self.doc.seams is None:
+            return
+        seam_edges = self.doc.mesh.edges[self.doc.seams]
+        self.seams_poly.lines = lines_cells(seam_edges) if len(seam_edges) else np.zeros(0, dtype=np.int64)
+        self.seams_poly.Modified()
+        self.on_faces()
+
+    def on_faces(self) -> None:
+        if self.surface is None:
+            return
+        doc = self.doc
+        self.surface.cell_data["rgb"][:] = face_colors(doc.mesh.n_faces, doc.shell_of_face, doc.selected_shell,
+                                                       doc.show_shells)
+        self.surface.Modified()
+        self.plotter.render()
+
+    def reset_view(self) -> None:
+        self.plotter.view_isometric()
+        self.plotter.reset_camera()
+        self.plotter.render()
+
+    # --- picking -----------------------------------------------------------------------------------------------
+
+    def pick(self, x: float, y: float):
+        """Pick at widget pixel ``(x, y)``. Returns ``(edge, face, point)``; -1 / None where nothing was hit.
+
+        A hit on the edge line actor gives its edge directly; a hit on the surface gives the face and the face's
+        edge nearest to the hit point.
+        """
+        if self.surface is None:
+            return -1, -1, None
+        ratio = self.plotter.interactor.devicePixelRatioF()
+        height = self.plotter.interactor.height()
+        ok = self.picker.Pick(x * ratio, (height - y) * ratio, 0, self.plotter.renderer)
+        if not ok or self.picker.GetCellId() < 0:
+            return -1, -1, None
+        point = np.array(self.picker.GetPickPosition())
+        actor = self.picker.GetActor()
+        mesh = self.doc.mesh
+        if actor is self.edges_actor:
+            edge = cell_to_edge(self.picker.GetCellId(), mesh.n_edges)
+            face = int(mesh.topology.edge_faces[edge, 0]) if edge >= 0 else -1
+            return edge, face, point
+        face = int(self.picker.GetCellId())
+        candidates = mesh.topology.face_edges[face]
+        ends = mesh.vertices[mesh.edges[candidates]]
+        return int(candidates[np.argmin(_point_segment_distance(point, ends[:, 0], ends[:, 1]))]), face, point
+
+    def pick_vertex(self, x: float, y: float) -> int:
+        _edge, face, point = self.pick(x, y)
+        return -1 if face < 0 else nearest_vertex(self.doc.mesh, point, face)
+
+    def click(self, x: float, y: float) -> None:
+        """What a left click (no drag) does with the current tool."""
+        doc = self.doc
+        tool = doc.tool
+        if tool == "view":
+            _edge, face, _p = self.pick(x, y)
+            doc.select_shell(int(doc.shell_of_face[face]) if face >= 0 else -1)
+        elif tool in ("add", "erase"):
+            edge, _f, _p = self.pick(x, y)
+            if edge >= 0:
+                doc.add_edges([edge], tool == "add")
+        elif tool == "path":
+            vertex = self.pick_vertex(x, y)
+            if vertex < 0:
+                return
+            if self._path_start < 0:
+                self._path_start = vertex
+                self._show_marker(vertex)
+            else:
+                doc.add_path(self._path_start, vertex)
+                self._path_start = vertex  # chain paths from the last picked vertex
+                self._show_marker(vertex)
+
+    def _show_marker(self, vertex: int) -> None:
+        point = self.doc.mesh.vertices[vertex]
+        self.marker_actor = self.plotter.add_mesh(pv.PolyData(point[None]), color=PATH_COLOR, point_size=14,
+                                                  render_points_as_spheres=True, name="path-start",
+                                                  reset_camera=False, pickable=False)
+        self.plotter.render()
+
+    def brush_at(self, x: float, y: float) -> None:
+        vertex = self.pick_vertex(x, y)
+        if vertex >= 0:
+            self.doc.stroke_dab(self.doc.brush_edges(vertex), self.doc.tool == "brush")
+
+    def eventFilter(self, obj, event) -> bool:
+        kind = event.type()
+        if kind not in (QtCore.QEvent.MouseButtonPress, QtCore.QEvent.MouseButtonRelease, QtCore.QEvent.MouseMove):
+            return False
+        tool = self.doc.tool
+        pos = event.position()
+        left = event.button() == QtCore.Qt.LeftButton or bool(event.buttons() & QtCore.Qt.LeftButton)
+        if not left or self.doc.mesh is None:
+            return False
+        if tool == "view":
+            if kind == QtCore.QEvent.MouseButtonPress:
+                self._press_pos = pos
+            elif kind == QtCore.QEvent.MouseButtonRelease and self._press_pos is not None:
+                if (pos - self._press_pos).manhattanLength() <= CLICK_SLOP_PX:
+                    self.click(pos.x(), pos.y())
+                self._press_pos = None
+            return False  # orbiting stays with VTK
+        if tool in ("brush", "brush_erase"):
+            if kind == QtCore.QEvent.MouseButtonPress:
+                self._stroking = True
+                self.doc.begin_stroke()
+                self.brush_at(pos.x(), pos.y())
+            elif kind == QtCore.QEvent.MouseMove and self._stroking:
+                self.brush_at(pos.x(), pos.y())
+            elif kind == QtCore.QEvent.MouseButtonRelease and self._stroking:
+                self._stroking = False
+                self.doc.end_stroke(erase=tool == "brush_erase")
+            return True
+        if kind == QtCore.QEvent.MouseButtonRelease:
+            self.click(pos.x(), pos.y())
+        return True
+
+    def clear_path(self) -> None:
+        self._path_start = -1
+        self.plotter.remove_actor("path-start")
+        self.plotter.render()
+
+    def close(self) -> bool:
+        self.plotter.close()
+        return super().close()
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ab = b - a
+    t = np.clip(((p - a) * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-30), 0, 1)
+    return np.linalg.norm(a + t[:, None] * ab - p, axis=1)
