@@ -1,0 +1,168 @@
+"""``unwrap(mesh, seams, options) -> UnwrapResult``: seams to a finished, packed UV map with its figures.
+
+Stages: cut along the seams and add the fewest cuts that make each shell flattenable (``core.cut``), flatten
+(``core.flatten``: LSCM, then SLIM for ``quality="final"``), measure (``core.distortion``), pack
+(``core.pack``). The function is pure: the mesh and the seams are not modified.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .cut import cut_mesh, effective_seams, make_discs
+from .distortion import FIGURES, distortion_report, face_distortion, seam_length, shell_figures
+from .errors import GraphSeamError, MeshError
+from .flatten import METHOD_NAMES, flatten, refine
+from .mesh import Mesh, check_edge_array
+from .pack import PackOptions, pack
+
+UNWRAP_SCHEMA_VERSION = 1
+REPORT_KEYS = ("shells", "flips", "seam_length", "area_distortion", "log_area_distortion", "angle_distortion",
+               "l2_stretch", "symmetric_dirichlet", "utilization", "added_cut_edges", "seconds")
+
+
+@dataclass(frozen=True)
+class UnwrapOptions:
+    """How to unwrap.
+
+    Attributes:
+        quality: ``"preview"`` (LSCM only, for live use) or ``"final"`` (LSCM then SLIM; no flipped faces).
+        pack: pack the shells into the unit square (otherwise each shell stays centred on the origin, at
+            UV area = 3D area).
+        padding: gap between packed shells, in texels of a ``resolution``-texel atlas.
+        resolution: atlas resolution used by the packer (sets the padding's size).
+        texel_density: ``"uniform"``: every shell at the same scale (the only mode).
+        slim_iterations, slim_tolerance: SLIM stops after this many iterations or when the symmetric Dirichlet
+            energy falls by less than ``slim_tolerance`` (relative) in one iteration.
+        rotate: turn shells to their minimum-area bounding box before packing (rotations only, never mirrors).
+    """
+
+    quality: str = "final"
+    pack: bool = True
+    padding: int = 2
+    resolution: int = 1024
+    texel_density: str = "uniform"
+    slim_iterations: int = 12
+    slim_tolerance: float = 1e-3
+    rotate: bool = True
+
+    def __post_init__(self):
+        if self.quality not in ("preview", "final"):
+            raise GraphSeamError(f"quality must be 'preview' or 'final', got {self.quality!r}")
+        if self.texel_density != "uniform":
+            raise GraphSeamError(f"texel_density must be 'uniform', got {self.texel_density!r}")
+        if self.padding < 0 or self.resolution < 16:
+            raise GraphSeamError("padding must be >= 0 and resolution >= 16")
+        if self.slim_iterations < 0:
+            raise GraphSeamError("slim_iterations must be >= 0")
+
+    def to_dict(self) -> dict:
+        return {"schema_version": UNWRAP_SCHEMA_VERSION, **asdict(self)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "UnwrapOptions":
+        d = dict(d)
+        version = d.pop("schema_version", UNWRAP_SCHEMA_VERSION)
+        if version != UNWRAP_SCHEMA_VERSION:
+            raise GraphSeamError(f"unwrap options schema_version {version} is not supported "
+                                 f"(expected {UNWRAP_SCHEMA_VERSION})")
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise GraphSeamError(f"unknown unwrap option(s): {', '.join(sorted(unknown))}")
+        return cls(**d)
+
+
+@dataclass(frozen=True, eq=False)
+class UnwrapResult:
+    """A UV map and its figures.
+
+    Attributes:
+        corner_uvs: ``(F, 3, 2)`` UV per face corner, packed into the unit square (when ``options.pack``).
+        shell_of_face: ``(F,)`` int64 shell id.
+        face_ratio: ``(F,)`` r_f = a_f / A_f after per-shell scaling (the paper's D_f).
+        flipped: ``(F,)`` bool flipped faces (see core.distortion).
+        added_cut_edges: ``(K,)`` int64 canonical edge ids cut to make shells flattenable.
+        seams_used: ``(E,)`` bool edges that really cut the map: the input seams that open the surface plus
+            the added cuts (a lone seam edge whose endpoints no other seam splits cuts nothing and is dropped).
+        report: the figures (keys ``REPORT_KEYS`` plus ``global`` with the globally scaled figures).
+        shell_figures: per shell, the figures and face count.
+        shell_method: per shell, how it was flattened (``"lscm"``, ``"tutte"``, ``"slim"``).
+    """
+
+    corner_uvs: np.ndarray
+    shell_of_face: np.ndarray
+    face_ratio: np.ndarray
+    flipped: np.ndarray
+    added_cut_edges: np.ndarray
+    seams_used: np.ndarray
+    report: dict
+    shell_figures: list = field(default_factory=list)
+    shell_method: tuple = ()
+
+
+def _check_mesh(mesh: Mesh) -> None:
+    if mesh.n_faces == 0:
+        raise MeshError(mesh.name, "the mesh has no faces to unwrap")
+    if not np.isfinite(mesh.vertices).all():
+        raise MeshError(mesh.name, "vertex positions contain NaN or infinite values")
+
+
+def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions()) -> UnwrapResult:
+    """Cut ``mesh`` along ``seams`` ``(E,)`` bool (over the canonical edges), flatten, measure and pack.
+
+    Seams on boundary or non-manifold edges are ignored (those edges separate faces anyway). Raises
+    ``ValueError`` for a seam array of the wrong length and :class:`MeshError` for an empty or non-finite mesh.
+    """
+    _check_mesh(mesh)
+    seams = check_edge_array(mesh, seams, "seams").astype(bool) & mesh.topology.interior
+    seconds: dict[str, float] = {}
+    t = time.perf_counter()
+    cut_seams, added, cut = make_discs(mesh, seams)
+    seconds["cut"] = time.perf_counter() - t
+    fr = flatten(cut, options.quality, options.slim_iterations, options.slim_tolerance)
+    if fr.needs_disc.any():
+        # A shell with holes would not flatten without flips: cut it into a disc and flatten again.
+        t = time.perf_counter()
+        cut_seams, more, cut = make_discs(mesh, cut_seams, shells=np.flatnonzero(fr.needs_disc),
+                                          connect_boundaries=True)
+        added = np.union1d(added, more)
+        seconds["cut"] += time.perf_counter() - t
+        fr2 = flatten(cut, "preview")
+        fr2.seconds["lscm"] += fr.seconds["lscm"]
+        fr = fr2
+        if options.quality == "final":
+            fr = refine(cut, fr, options.slim_iterations, options.slim_tolerance)
+    seconds.update(fr.seconds)
+    if not np.isfinite(fr.uv).all():
+        raise GraphSeamError(f"{mesh.name}: flattening produced non-finite UVs")
+    t = time.perf_counter()
+    utilization = None
+    if options.pack:
+        corner_uvs, utilization = pack(fr.uv, cut.faces, cut.shell_of_face, cut.shell_of_vertex, cut.n_shells,
+                                       PackOptions(options.padding, options.resolution, options.rotate))
+    else:
+        corner_uvs = fr.uv[cut.faces]
+    seconds["pack"] = time.perf_counter() - t
+    t = time.perf_counter()
+    rep = distortion_report(mesh, corner_uvs, cut.shell_of_face)
+    per_face = rep.pop("per_face")
+    used = effective_seams(mesh, cut)
+    seconds["distortion"] = time.perf_counter() - t
+    seconds["total"] = sum(seconds.values())
+    report = {
+        "shells": int(cut.n_shells),
+        "flips": int(rep["flips"]),
+        "seam_length": seam_length(mesh, used),
+        **{k: float(rep[k]) for k in FIGURES},
+        "utilization": utilization,
+        "added_cut_edges": int(len(added)),
+        "seconds": {k: round(float(v), 6) for k, v in seconds.items()},
+        "global": {k: float(v) for k, v in rep["global"].items()},
+    }
+    return UnwrapResult(corner_uvs=corner_uvs, shell_of_face=cut.shell_of_face, face_ratio=per_face["r"],
+                        flipped=per_face["flipped"], added_cut_edges=np.asarray(added, dtype=np.int64),
+                        seams_used=used, report=report, shell_figures=rep["per_shell"],
+                        shell_method=tuple(METHOD_NAMES[m] for m in fr.method))
