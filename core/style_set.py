@@ -5,13 +5,12 @@ Layout::
     STYLE_SET/
       style_set.json              {"schema_version": 1, "active_model": NAME or null}
       meshes/NAME.obj             the mesh with vt from an unwrap cut at its seams (any DCC tool or the CLI reads it)
-      meshes/NAME.seams.json      the exact seam labels (label sidecar, see below)
+      meshes/NAME.obj.seams.json  the exact seam labels: the label sidecar of :mod:`core.labels`
       models/NAME/                checkpoint folders written by core.checkpoint.save_model
 
 The OBJ's own UV seams can hold extra cuts that flattening needed (a closed shell is opened to a disc), so the
-labels live in the sidecar: ``{"schema_version": 1, "mesh": "NAME.obj", "n_vertices": V, "n_edges": E,
-"seam_vertex_pairs": [[i, j], ...]}`` with vertex indices in the OBJ's vertex order (the writer keeps the mesh's
-order, the reader keeps every referenced vertex). A sidecar whose pairs are not edges of the mesh is rejected.
+labels live in the sidecar, at the default sidecar path: ``core.labels.labels_for`` (and so ``graphseam train
+STYLE_SET/meshes``) reads the exact labels. An entry whose sidecar matches its mesh only in part is an error.
 
 Every file is written atomically (:mod:`core.io.atomic`).
 """
@@ -31,11 +30,11 @@ from .errors import GraphSeamError
 from .io import load_mesh
 from .io.atomic import atomic_write_json
 from .io.obj import write_obj
-from .mesh import Mesh, check_edge_array, edge_ids
+from .labels import load_seam_labels, save_seam_labels, sidecar_path
+from .mesh import Mesh, check_edge_array
 
 SCHEMA_VERSION = 1
 MANIFEST = "style_set.json"
-SIDECAR_SUFFIX = ".seams.json"
 _NAME_RE = re.compile(r"[^A-Za-z0-9._-]+")
 
 
@@ -69,46 +68,6 @@ def safe_name(name: str) -> str:
     return cleaned or "mesh"
 
 
-def save_labels(path: str | Path, mesh: Mesh, labels: np.ndarray, mesh_file: str = "") -> None:
-    """Write the label sidecar of ``labels (E,) bool`` over ``mesh.edges``."""
-    labels = check_edge_array(mesh, labels, "seam labels").astype(bool)
-    atomic_write_json(path, {
-        "schema_version": SCHEMA_VERSION,
-        "mesh": mesh_file,
-        "n_vertices": int(mesh.n_vertices),
-        "n_edges": int(mesh.n_edges),
-        "seam_vertex_pairs": mesh.edges[labels].tolist(),
-    })
-
-
-def read_labels(path: str | Path, mesh: Mesh) -> np.ndarray:
-    """Seam labels ``(E,) bool`` of ``mesh`` from a sidecar written by :func:`save_labels`."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise StyleSetError(f"{path}: cannot read label sidecar ({exc.strerror or exc})") from None
-    except json.JSONDecodeError as exc:
-        raise StyleSetError(f"{path}: not a JSON label sidecar ({exc.msg}, line {exc.lineno})") from None
-    if not isinstance(data, dict) or data.get("schema_version") != SCHEMA_VERSION:
-        raise StyleSetError(f"{path}: unsupported label sidecar (schema_version must be {SCHEMA_VERSION})")
-    if data.get("n_vertices") != mesh.n_vertices:
-        raise StyleSetError(f"{path}: labels are for a mesh with {data.get('n_vertices')} vertices, "
-                            f"{mesh.name} has {mesh.n_vertices}")
-    try:
-        pairs = np.asarray(data.get("seam_vertex_pairs", []), dtype=np.int64).reshape(-1, 2)
-    except (TypeError, ValueError):
-        raise StyleSetError(f"{path}: seam_vertex_pairs must be a list of [i, j] vertex pairs") from None
-    ids = edge_ids(mesh, pairs) if len(pairs) else np.zeros(0, dtype=np.int64)
-    if (ids < 0).any():
-        bad = pairs[ids < 0][0].tolist()
-        raise StyleSetError(f"{path}: {int((ids < 0).sum())} seam pair(s) are not edges of {mesh.name} "
-                            f"(first: {bad})")
-    labels = np.zeros(mesh.n_edges, dtype=bool)
-    labels[ids] = True
-    return labels
-
-
 class StyleSet:
     """The style-set folder at ``root`` (created on first write)."""
 
@@ -133,12 +92,12 @@ class StyleSet:
         if not self.meshes_dir.is_dir():
             return out
         for obj in sorted(self.meshes_dir.glob("*.obj")):
-            sidecar = obj.with_name(obj.stem + SIDECAR_SUFFIX)
+            sidecar = sidecar_path(obj)
             if not sidecar.is_file():
                 continue
             try:
                 data = json.loads(sidecar.read_text(encoding="utf-8"))
-                n_edges, seam_edges = int(data["n_edges"]), len(data["seam_vertex_pairs"])
+                n_edges, seam_edges = int(data["edge_count"]), int(data["seam_count"])
             except (OSError, ValueError, KeyError, TypeError):
                 n_edges, seam_edges = -1, -1  # listed, but opening it will say what is wrong
             out.append(StyleEntry(obj.stem, obj, sidecar, n_edges, seam_edges))
@@ -173,16 +132,16 @@ class StyleSet:
             while final in taken:
                 final, k = f"{base}_{k}", k + 1
         obj = self.meshes_dir / f"{final}.obj"
-        sidecar = self.meshes_dir / f"{final}{SIDECAR_SUFFIX}"
+        sidecar = sidecar_path(obj)
         write_obj(obj, mesh, corner_uvs=corner_uvs, group=final)
-        save_labels(sidecar, mesh, labels, mesh_file=obj.name)
+        save_seam_labels(sidecar, mesh, labels)
         return StyleEntry(final, obj, sidecar, mesh.n_edges, int(labels.sum()))
 
     def load(self, name: str) -> tuple[Mesh, np.ndarray]:
         """The mesh of entry ``name`` and its labels ``(E,) bool``."""
         e = self.entry(name)
         mesh = load_mesh(e.mesh_path)
-        return mesh, read_labels(e.labels_path, mesh)
+        return mesh, load_seam_labels(mesh, e.labels_path, on_unmatched="error")
 
     def remove(self, name: str) -> None:
         e = self.entry(name)

@@ -34,7 +34,7 @@ def log2_ratio(face_ratio: np.ndarray) -> np.ndarray:
     return np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)
 
 
-def symmetric_range(values: np.ndarray, floor: float = 0.25, quantile: float = 0.99) -> float:
+def symmetric_range(values: np.ndarray, floor: float = 0.25, quantile: float = 0.95) -> float:
     """Half-width of a colour range centred on 0 covering ``quantile`` of ``|values|`` (at least ``floor``)."""
     if len(values) == 0:
         return floor
@@ -42,6 +42,6 @@ def symmetric_range(values: np.ndarray, floor: float = 0.25, quantile: float = 0
 
 
 def bar_args(title: str, fmt: str) -> dict:
-    """pyvista ``scalar_bar_args``: a horizontal bar along the bottom of a view."""
-    return {"title": title, "vertical": False, "position_x": 0.2, "position_y": 0.02, "width": 0.6, "height": 0.07,
+    """pyvista ``scalar_bar_args``: a short vertical bar at the left edge of a view."""
+    return {"title": title, "vertical": True, "position_x": 0.03, "position_y": 0.3, "width": 0.07, "height": 0.4,
             "title_font_size": 14, "label_font_size": 12, "n_labels": 5, "fmt": fmt}

@@ -71,7 +71,7 @@ class UVView(QtWidgets.QWidget):
         self.poly = poly
         self.actor = self.plotter.add_mesh(
             poly, scalars="log2 area ratio", cmap="coolwarm", clim=(-limit, limit), name="uv", reset_camera=False,
-            pickable=True, scalar_bar_args=bar_args("log2 area ratio", "%.2f"))
+            pickable=True, scalar_bar_args=bar_args("log2 r_f", "%.2f"))
         self.picker.InitializePickList()
         self.picker.AddPickList(self.actor)
         flipped = np.flatnonzero(np.asarray(result.flipped))

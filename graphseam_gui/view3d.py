@@ -78,7 +78,7 @@ class MeshView(QtWidgets.QWidget):
         self.edges_poly.cell_data["seam probability"] = np.zeros(mesh.n_edges, dtype=np.float32)
         self.edges_actor = p.add_mesh(self.edges_poly, scalars="seam probability", cmap="viridis", clim=(0, 1),
                                       line_width=1.5, name="edges", reset_camera=False,
-                                      scalar_bar_args=bar_args("seam probability", "%.1f"))
+                                      scalar_bar_args=bar_args("P(seam)", "%.1f"))
         self.seams_poly = pv.PolyData(mesh.vertices, lines=np.zeros(0, dtype=np.int64))
         self.seams_actor = p.add_mesh(self.seams_poly, color=SEAM_COLOR, line_width=5, name="seams",
                                       reset_camera=False, render_lines_as_tubes=False)

@@ -5,7 +5,8 @@ import pytest
 
 from core.io import load_mesh
 from core.mesh import seams_from_corner_uvs
-from core.style_set import StyleSet, StyleSetError, read_labels, safe_name, save_labels
+from core.labels import SeamLabelError, labels_for
+from core.style_set import StyleSet, StyleSetError, safe_name
 from tests.core.test_edits import grid_mesh
 
 
@@ -58,23 +59,25 @@ def test_uv_seams_of_saved_obj_match_a_cut_map(tmp_path):
     assert np.array_equal(load_mesh(entry.mesh_path).uv_seams, labels)
 
 
-def test_sidecar_errors(tmp_path):
+def test_entry_is_a_labelled_mesh_for_the_cli_and_bad_entries_fail(tmp_path):
     mesh = grid_mesh(3)
-    path = tmp_path / "x.seams.json"
-    save_labels(path, mesh, random_labels(mesh))
-    assert np.array_equal(read_labels(path, mesh), random_labels(mesh))
-    with pytest.raises(StyleSetError, match="labels are for a mesh with 16 vertices"):
-        read_labels(path, grid_mesh(4))
-    data = json.loads(path.read_text())
-    data["seam_vertex_pairs"] = [[0, 15]]
-    path.write_text(json.dumps(data))
-    with pytest.raises(StyleSetError, match=r"not edges of grid \(first: \[0, 15\]\)"):
-        read_labels(path, mesh)
-    path.write_text("{not json")
-    with pytest.raises(StyleSetError, match="not a JSON label sidecar"):
-        read_labels(path, mesh)
+    labels = random_labels(mesh)
+    style = StyleSet(tmp_path / "s")
+    entry = style.add(mesh, labels, planar_uvs(mesh), name="g")
+    assert entry.labels_path.name == "g.obj.seams.json"
+    # what `graphseam train STYLE/meshes` reads: the sidecar beside the OBJ
+    assert np.array_equal(labels_for(load_mesh(entry.mesh_path)), labels)
+    data = json.loads(entry.labels_path.read_text())
+    data["seams"][0] = [9.0, 9.0, 9.0, 8.0, 8.0, 8.0]
+    entry.labels_path.write_text(json.dumps(data))
+    with pytest.raises(SeamLabelError, match="match no edge"):
+        style.load("g")
     with pytest.raises(StyleSetError, match="corner UVs must have shape"):
-        StyleSet(tmp_path / "s").add(mesh, random_labels(mesh), np.zeros((2, 3, 2)))
+        style.add(mesh, labels, np.zeros((2, 3, 2)))
+    bad_uv = planar_uvs(mesh)
+    bad_uv[0, 0, 0] = np.nan
+    with pytest.raises(StyleSetError, match="NaN"):
+        style.add(mesh, labels, bad_uv)
 
 
 def test_models_listing_and_active(tmp_path):
