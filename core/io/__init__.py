@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
-from ..errors import MeshError
+from ..errors import GraphSeamError, MeshError
 from ..mesh import Mesh
 
 MESH_SUFFIXES = (".obj", ".ply", ".gltf", ".glb")
@@ -21,20 +22,31 @@ def load_mesh(path: str | Path, group: str | None = None) -> Mesh:
         raise MeshError(path, "file not found")
     if path.is_dir():
         raise MeshError(path, "is a folder, not a mesh file")
+    if not path.is_file():
+        # A pipe or device would block or never end; only plain files are meshes.
+        raise MeshError(path, "not a regular file")
     suffix = path.suffix.lower()
-    if suffix == ".obj":
-        from .obj import read_obj
-        mesh = read_obj(path, group=group)
-    elif suffix == ".ply":
-        from .ply import read_ply
-        mesh = read_ply(path)
-    elif suffix in (".gltf", ".glb"):
-        from .gltf import read_gltf
-        mesh = read_gltf(path, group=group)
-    else:
-        raise MeshError(path, f"unsupported file type {suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
+    if suffix not in MESH_SUFFIXES:
+        raise MeshError(path, f"unsupported file type {suffix or '(no suffix)'!r} "
+                              f"(use one of {', '.join(MESH_SUFFIXES)})")
     if group is not None and suffix not in (".obj", ".gltf", ".glb"):
         raise MeshError(path, "--group applies to OBJ and glTF files only")
+    try:
+        if suffix == ".obj":
+            from .obj import read_obj
+            mesh = read_obj(path, group=group)
+        elif suffix == ".ply":
+            from .ply import read_ply
+            mesh = read_ply(path)
+        else:
+            from .gltf import read_gltf
+            mesh = read_gltf(path, group=group)
+    except GraphSeamError:
+        raise
+    except (ValueError, IndexError, KeyError, TypeError, OverflowError, MemoryError, RecursionError,
+            struct.error) as exc:
+        # A reader missed a malformed case: still one clear error naming the file, never a traceback.
+        raise MeshError(path, f"cannot be read as {suffix[1:].upper()} ({type(exc).__name__}: {exc})") from None
     from .validate import validate_mesh
     return validate_mesh(mesh, path)
 

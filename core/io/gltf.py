@@ -38,6 +38,8 @@ _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "M
 _GLB_MAGIC = b"glTF"
 _CHUNK_JSON = 0x4E4F534A
 _CHUNK_BIN = 0x004E4942
+_SINGULAR = {"accessors": "accessor", "bufferViews": "bufferView", "buffers": "buffer", "meshes": "mesh",
+             "nodes": "node", "scenes": "scene"}
 _UNSUPPORTED_EXTENSIONS = ("KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_meshopt_compression")
 
 
@@ -65,7 +67,7 @@ class _Document:
                 return coll[ref]
         except TypeError:
             pass
-        raise self.error(f"{kind} {ref!r} is referenced but does not exist")
+        raise self.error(f"{_SINGULAR.get(kind, kind)} {ref!r} is referenced but does not exist")
 
     def refs(self, kind: str) -> list:
         coll = self.doc.get(kind) or []

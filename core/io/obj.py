@@ -112,7 +112,8 @@ def read_obj(path: str | Path, group: str | None = None) -> Mesh:
             raise MeshError(path, f"line {lineno}: not OBJ syntax ({line.strip()[:40]!r})")
 
     if not polys_v:
-        what = "no faces" if positions else "no vertices or faces (empty or not an OBJ file)"
+        what = (f"no faces (the file has {len(positions)} vertices but no f lines)" if positions
+                else "no vertices or faces (empty or not an OBJ file)")
         raise MeshError(path, what)
 
     if group is not None:
@@ -168,10 +169,10 @@ def _triangulate(path, positions, texcoords, polys_v, polys_t, poly_group, group
                 missing_uv += 1
             else:
                 tri_t.append([ts[c[0]], ts[c[1]], ts[c[2]]])
-    if dropped:
-        warn_repair(path, f"dropped {dropped} degenerate face(s) with repeated vertices")
     if not tris:
         raise MeshError(path, "every face is degenerate (repeated vertices); nothing left")
+    if dropped:
+        warn_repair(path, f"dropped {dropped} degenerate face(s) with repeated vertices")
 
     faces = np.asarray(tris, dtype=np.int64)
     corner_uvs = None
@@ -192,8 +193,10 @@ def _triangulate(path, positions, texcoords, polys_v, polys_t, poly_group, group
     faces = faces.reshape(-1, 3)
     vertices = positions[used]
     if not np.isfinite(vertices).all():
-        bad = int((~np.isfinite(vertices).all(axis=1)).sum())
-        raise MeshError(path, f"{bad} vertex position(s) are NaN or infinite")
+        bad = ~np.isfinite(vertices).all(axis=1)
+        first = int(used[np.flatnonzero(bad)[0]]) + 1
+        raise MeshError(path, f"{int(bad.sum())} vertex position(s) are NaN or infinite (the first is vertex "
+                              f"{first})")
     return Mesh(vertices=vertices, faces=faces, corner_uvs=corner_uvs,
                 face_group=np.asarray(tri_g, dtype=np.int32), group_names=tuple(group_names),
                 diagonal_corners=np.asarray(diag, dtype=bool), name=str(path),

@@ -21,8 +21,8 @@ def validate_mesh(mesh: Mesh, path=None) -> Mesh:
         raise MeshError(path, "vertex positions contain NaN or infinite values")
     n_nm = int(mesh.topology.nonmanifold.sum())
     if n_nm:
-        warn_repair(path, f"{n_nm} non-manifold edge(s) (more than two faces); they are kept and treated as "
-                          "seams only where the UVs differ")
+        warn_repair(path, f"{n_nm} non-manifold edge(s) (more than two faces); they are kept, but are never "
+                          "seams and never join shells")
     zero = int((mesh.face_areas <= 1e-12 * max(mesh.mean_edge_length, 1e-30) ** 2).sum())
     if zero:
         warn_repair(path, f"{zero} face(s) have zero area; they are kept but carry no distortion weight")

@@ -1,0 +1,176 @@
+"""A generated corpus of bad mesh files: each gets one clear message naming the file, from Python and the CLI."""
+
+import os
+import subprocess
+import sys
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from core.errors import MeshError, MeshRepairWarning
+from core.io import load_mesh
+from core.io.gltf import write_gltf
+from tests.core.test_gltf import seam_grid
+
+ROOT = Path(__file__).resolve().parents[2]
+CLI_TIMEOUT = 120
+
+TRI = "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+
+
+def _glb_bytes(tmp: Path) -> bytes:
+    write_gltf(tmp / "_ok.glb", seam_grid(2))
+    return (tmp / "_ok.glb").read_bytes()
+
+
+# (file name, content: str | bytes | callable(tmp) -> bytes | None for "do not create", expected fragment)
+ERRORS = [
+    ("missing.obj", None, "file not found"),
+    ("empty.obj", "", "no vertices or faces (empty or not an OBJ file)"),
+    ("blank.obj", "\n\n   \n", "no vertices or faces (empty or not an OBJ file)"),
+    ("garbage.obj", bytes(range(256)) * 8, "not a text OBJ file (binary data)"),
+    ("prose.obj", "Dear reader,\nthis is not a mesh.\n", "no vertices or faces (empty or not an OBJ file)"),
+    ("points_only.obj", TRI, "no faces (the file has 3 vertices but no f lines)"),
+    ("nan.obj", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "1 vertex position(s) are NaN or infinite (the first is vertex 1)"),
+    ("inf.obj", "v 0 0 0\nv inf 0 0\nv 0 -inf 0\nf 1 2 3\n", "2 vertex position(s) are NaN or infinite (the first is vertex 2)"),
+    ("overflow.obj", "v 0 0 0\nv 1e400 0 0\nv 0 1 0\nf 1 2 3\n", "1 vertex position(s) are NaN or infinite"),
+    ("nan_uv.obj", TRI + "vt nan 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n", "texture coordinates contain NaN or infinite"),
+    ("index_high.obj", TRI + "f 1 2 9\n", "line 4: vertex index 9 out of range (the file has 3 so far)"),
+    ("index_negative.obj", TRI + "f -1 -2 -9\n", "line 4: vertex index -9 out of range (the file has 3 so far)"),
+    ("index_zero.obj", TRI + "f 0 1 2\n", "line 4: vertex index 0 is invalid (OBJ indices start at 1)"),
+    ("uv_index_high.obj", TRI + "vt 0 0\nf 1/1 2/2 3/1\n",
+     "line 5: texture coordinate index 2 out of range (the file has 1 so far)"),
+    ("index_word.obj", TRI + "f 1 two 3\n", "line 4: bad vertex index 'two'"),
+    ("two_vertex_face.obj", TRI + "f 1 2\n", "line 4: a face needs at least 3 vertices"),
+    ("bad_number.obj", "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n", "line 2: malformed vertex 'v 1 zero 0'"),
+    ("short_vertex.obj", "v 0 0\n", "line 1: malformed vertex 'v 0 0'"),
+    ("bad_uv.obj", TRI + "vt a b\n", "line 4: malformed texture coordinate 'vt a b'"),
+    ("all_degenerate.obj", TRI + "f 1 1 2\nf 3 3 3\n", "every face is degenerate (repeated vertices); nothing left"),
+    ("no_group.obj", TRI + "g body\nf 1 2 3\n", "no group named 'skin'; groups are: body"),
+    ("truncated.glb", lambda tmp: _glb_bytes(tmp)[:-40], "truncated GLB file (header says"),
+    ("short.glb", b"glTF\x02\x00\x00\x00", "truncated GLB file (8 bytes, shorter than its header)"),
+    ("garbage.glb", bytes(range(1, 200)), "not a GLB file (missing the 'glTF' header)"),
+    ("empty.glb", b"", "empty file"),
+    ("garbage.gltf", "{ this is not json", "not a glTF file (invalid JSON at line 1 column 3"),
+    ("array.gltf", "[1, 2, 3]", "not a glTF file (the JSON is not an object)"),
+    ("no_meshes.gltf", '{"asset": {"version": "2.0"}}', "no meshes in this glTF file"),
+    ("dangling.gltf", '{"asset": {"version": "2.0"}, "meshes": [{"primitives": [{"attributes": {"POSITION": 4}}]}]}',
+     "accessor 4 is referenced but does not exist"),
+    ("garbage.ply", bytes(range(1, 256)) * 4, "not a PLY file (it does not start with 'ply')"),
+    ("header_only.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\n"
+     "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n",
+     "truncated PLY data: element 'vertex' needs 12000000000 bytes, 0 left"),
+    ("empty.ply", "", "empty file"),
+    ("mesh.stl", "solid x\nendsolid x\n", "unsupported file type '.stl' (use one of .obj, .ply, .gltf, .glb)"),
+    ("noext", "v 0 0 0\n", "unsupported file type '(no suffix)'"),
+]
+
+# (file name, content, expected warning fragment): repaired on load, with a warning saying what changed.
+REPAIRS = [
+    ("some_degenerate.obj", TRI + "v 1 1 0\nf 1 2 3\nf 2 2 4\n", "dropped 1 degenerate face(s) with repeated vertices"),
+    ("nonmanifold.obj", TRI + "v 0 0 1\nv 0 0 -1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
+     "1 non-manifold edge(s) (more than two faces); they are kept, but are never seams"),
+    ("zero_area.obj", TRI + "v 2 0 0\nf 1 2 3\nf 1 2 4\n", "1 face(s) have zero area"),
+]
+
+GROUPS = {"no_group.obj": "skin"}
+
+
+def _make(tmp: Path, name: str, content) -> Path:
+    path = tmp / name
+    if content is None:
+        return path
+    data = content(tmp) if callable(content) else content
+    if isinstance(data, str):
+        path.write_text(data)
+    else:
+        path.write_bytes(data)
+    return path
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory) -> Path:
+    tmp = tmp_path_factory.mktemp("bad_corpus")
+    for name, content, _ in ERRORS + REPAIRS:
+        _make(tmp, name, content)
+    (tmp / "folder.obj").mkdir()
+    os.mkfifo(tmp / "pipe.obj")
+    locked = _make(tmp, "locked.obj", TRI + "f 1 2 3\n")
+    locked.chmod(0)
+    return tmp
+
+
+SPECIAL = [("folder.obj", "is a folder, not a mesh file"), ("pipe.obj", "not a regular file")]
+
+
+@pytest.mark.parametrize("name,fragment", [(n, f) for n, _, f in ERRORS] + SPECIAL,
+                         ids=[n for n, _, _ in ERRORS] + [n for n, _ in SPECIAL])
+def test_load_mesh_error_names_file_and_problem(corpus, name, fragment):
+    path = corpus / name
+    with pytest.raises(MeshError) as info:
+        load_mesh(path, group=GROUPS.get(name))
+    message = str(info.value)
+    assert message.startswith(f"{path}: "), message
+    assert fragment in message, message
+    assert info.value.path == str(path)
+
+
+@pytest.mark.parametrize("name,fragment", [(n, f) for n, _, f in REPAIRS], ids=[n for n, _, _ in REPAIRS])
+def test_repairs_warn_and_load(corpus, name, fragment):
+    path = corpus / name
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        mesh = load_mesh(path)
+    messages = [str(w.message) for w in caught if issubclass(w.category, MeshRepairWarning)]
+    assert any(m.startswith(f"{path}: ") and fragment in m for m in messages), messages
+    assert mesh.n_faces >= 1
+
+
+def test_unreadable_file(corpus):
+    path = corpus / "locked.obj"
+    if os.geteuid() == 0:
+        # root reads mode-000 files anyway; the folder and pipe cases stand in for unreadable paths.
+        assert load_mesh(path).n_faces == 1
+    else:
+        with pytest.raises(MeshError, match=r"locked\.obj: cannot read file \(Permission denied\)"):
+            load_mesh(path)
+
+
+def test_group_on_ply_is_refused(tmp_path):
+    path = tmp_path / "m.ply"
+    path.write_text("ply\nformat ascii 1.0\nend_header\n")
+    with pytest.raises(MeshError, match=r"m\.ply: --group applies to OBJ and glTF files only"):
+        load_mesh(path, group="body")
+
+
+def _cli(args: list[str]) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", "import sys, main; sys.exit(main.cli())", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=CLI_TIMEOUT)
+
+
+def test_cli_info_reports_every_bad_file(corpus):
+    cases = [(n, f) for n, _, f in ERRORS] + SPECIAL
+    def run(case):
+        name, fragment = case
+        args = ["info", str(corpus / name)] + (["--group", GROUPS[name]] if name in GROUPS else [])
+        return name, fragment, _cli(args)
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        results = list(pool.map(run, cases))
+    problems = []
+    for name, fragment, proc in results:
+        expected = f"graphseam info: error: {corpus / name}: "
+        if proc.returncode != 2 or expected not in proc.stderr or fragment not in proc.stderr \
+                or "Traceback" in proc.stderr or proc.stdout:
+            problems.append(f"{name}: rc={proc.returncode} stderr={proc.stderr!r} stdout={proc.stdout[:200]!r}")
+    assert not problems, "\n".join(problems)
+
+
+def test_cli_info_warns_on_repairs_and_succeeds(corpus):
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        results = list(pool.map(lambda c: (c, _cli(["info", "--json", str(corpus / c[0])])), REPAIRS))
+    for (name, _, fragment), proc in results:
+        assert proc.returncode == 0, proc.stderr
+        assert f"warning: {corpus / name}: " in proc.stderr and fragment in proc.stderr
+        assert '"faces"' in proc.stdout
