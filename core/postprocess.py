@@ -1,0 +1,160 @@
+"""Seam probabilities to clean seams: threshold, skeletonize, merge small shells, Distortion Steiner Tree.
+
+``postprocess(mesh, probabilities, params)`` is the one function the CLI and the app call (the app from live
+sliders); the stages are exposed separately for the benchmarks and the app's stats. See docs/postprocess.md.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .errors import GraphSeamError
+from .mesh import Mesh, shell_labels
+from .skeleton import seam_eligible, skeletonize
+from .steiner import distortion_steiner_tree
+
+POSTPROCESS_SCHEMA_VERSION = 1
+STAGES = ("threshold", "skeleton", "merge", "dst")
+
+
+@dataclass(frozen=True)
+class PostprocessParams:
+    """Post-processing settings (JSON-serializable via to_dict/from_dict).
+
+    Attributes:
+        threshold: edges with probability >= threshold are seam candidates.
+        skeleton_distance: skeleton distance in edges (0 = no thinning).
+        min_shell_faces: shells with fewer faces are merged into a neighbour (0 or 1 = keep all).
+        dst: run the Distortion Steiner Tree.
+        dst_min_weight: floor keeping the DST edge weight ``1 - |D_f1 - D_f2|`` positive.
+    """
+
+    threshold: float = 0.5
+    skeleton_distance: int = 3
+    min_shell_faces: int = 25
+    dst: bool = True
+    dst_min_weight: float = 0.01
+
+    def __post_init__(self):
+        if not (0.0 <= float(self.threshold) <= 1.0):
+            raise GraphSeamError(f"threshold must be in [0, 1], got {self.threshold}")
+        if int(self.skeleton_distance) < 0 or int(self.min_shell_faces) < 0:
+            raise GraphSeamError("skeleton_distance and min_shell_faces must be >= 0")
+        if not (0.0 < float(self.dst_min_weight) <= 1.0):
+            raise GraphSeamError(f"dst_min_weight must be in (0, 1], got {self.dst_min_weight}")
+
+    def to_dict(self) -> dict:
+        return {"schema_version": POSTPROCESS_SCHEMA_VERSION, **asdict(self)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "PostprocessParams":
+        d = dict(d)
+        version = d.pop("schema_version", POSTPROCESS_SCHEMA_VERSION)
+        if version != POSTPROCESS_SCHEMA_VERSION:
+            raise GraphSeamError(f"postprocess params schema_version {version} is not supported "
+                                 f"(expected {POSTPROCESS_SCHEMA_VERSION})")
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise GraphSeamError(f"unknown postprocess parameter(s): {', '.join(sorted(unknown))}")
+        return cls(**d)
+
+
+def check_probabilities(mesh: Mesh, probabilities) -> np.ndarray:
+    """``(E,)`` float64 probabilities in [0, 1], or a GraphSeamError saying what is wrong."""
+    p = np.asarray(probabilities, dtype=np.float64)
+    if p.shape != (mesh.n_edges,):
+        raise GraphSeamError(f"{mesh.name}: probabilities must have shape ({mesh.n_edges},) (one per canonical "
+                             f"edge), got {p.shape}")
+    if not np.isfinite(p).all():
+        raise GraphSeamError(f"{mesh.name}: probabilities contain NaN or infinite values")
+    if len(p) and (p.min() < 0 or p.max() > 1):
+        raise GraphSeamError(f"{mesh.name}: probabilities must lie in [0, 1] (got {p.min():.3g}..{p.max():.3g})")
+    return p
+
+
+def threshold_seams(mesh: Mesh, probabilities, threshold: float) -> np.ndarray:
+    """``(E,)`` bool seam candidates: probability >= threshold on edges that can be seams."""
+    p = check_probabilities(mesh, probabilities)
+    return (p >= threshold) & seam_eligible(mesh)
+
+
+def merge_small_shells(mesh: Mesh, seams: np.ndarray, min_faces: int,
+                       probabilities: np.ndarray | None = None) -> np.ndarray:
+    """Merge every shell with fewer than ``min_faces`` faces into the neighbour it shares the most seam edges
+    with (ties: the larger neighbour), by removing the seams between them; smallest shells first, repeated
+    until no small shell has a neighbour. Returns the new seams ``(E,)`` bool."""
+    seams = np.asarray(seams, dtype=bool) & mesh.topology.interior
+    if min_faces <= 1:
+        return seams
+    n, shell = shell_labels(mesh, seams)
+    size = np.bincount(shell, minlength=n).astype(np.int64)
+    if n <= 1 or size.min() >= min_faces:
+        return seams
+    ef = mesh.topology.edge_faces
+    se = np.flatnonzero(seams)
+    a, b = shell[ef[se, 0]], shell[ef[se, 1]]
+    sep = a != b
+    se, a, b = se[sep], a[sep], b[sep]
+    adj: list[dict[int, list[int]]] = [dict() for _ in range(n)]
+    for e, x, y in zip(se.tolist(), a.tolist(), b.tolist()):
+        adj[x].setdefault(y, []).append(e)
+        adj[y].setdefault(x, []).append(e)
+    size_l = size.tolist()
+    alive = [True] * n
+    out = seams.copy()
+    import heapq
+
+    heap = [(size_l[s], s) for s in range(n) if size_l[s] < min_faces]
+    heapq.heapify(heap)
+    while heap:
+        sz, s = heapq.heappop(heap)
+        if not alive[s] or sz != size_l[s] or size_l[s] >= min_faces or not adj[s]:
+            continue
+        t = max(adj[s], key=lambda k: (len(adj[s][k]), size_l[k], -k))
+        out[adj[s][t]] = False
+        # Fold s into t.
+        del adj[t][s]
+        for k, es in adj[s].items():
+            if k == t:
+                continue
+            del adj[k][s]
+            adj[t].setdefault(k, []).extend(es)
+            adj[k].setdefault(t, []).extend(es)
+        adj[s] = {}
+        alive[s] = False
+        size_l[t] += size_l[s]
+        if size_l[t] < min_faces:
+            heapq.heappush(heap, (size_l[t], t))
+    return out
+
+
+def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams(),
+                       seconds: dict | None = None) -> dict[str, np.ndarray]:
+    """The seams ``(E,)`` bool after each stage: ``threshold``, ``skeleton``, ``merge`` and (when
+    ``params.dst``) ``dst``. Wall time of each stage is written into ``seconds`` when given."""
+    p = check_probabilities(mesh, probabilities)
+    out: dict[str, np.ndarray] = {}
+    timings = {} if seconds is None else seconds
+    t = time.perf_counter()
+    out["threshold"] = (p >= params.threshold) & seam_eligible(mesh)
+    timings["threshold"] = time.perf_counter() - t
+    t = time.perf_counter()
+    out["skeleton"] = skeletonize(mesh, out["threshold"], p, int(params.skeleton_distance))
+    timings["skeleton"] = time.perf_counter() - t
+    t = time.perf_counter()
+    out["merge"] = merge_small_shells(mesh, out["skeleton"], int(params.min_shell_faces), p)
+    timings["merge"] = time.perf_counter() - t
+    if params.dst:
+        t = time.perf_counter()
+        out["dst"] = distortion_steiner_tree(mesh, out["merge"], min_weight=params.dst_min_weight)
+        timings["dst"] = time.perf_counter() - t
+    return out
+
+
+def postprocess(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
+    """Seam probabilities ``(E,)`` to seams ``(E,)`` bool (threshold, skeleton, small shells, DST)."""
+    stages = postprocess_stages(mesh, probabilities, params)
+    return stages["dst" if params.dst else "merge"]
