@@ -1,5 +1,92 @@
-"""``graphseam train``: being written (placeholder so the CLI parser can be built)."""
+"""``graphseam train DATA... --out MODEL_DIR``: train a seam model on labelled meshes."""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import replace
+from datetime import datetime, timezone
+from pathlib import Path
+
+from ..config import ARCHITECTURES, DUAL_KINDS, ConfigError, TrainConfig, fast_default, paper_default
+from ..errors import GraphSeamError
+from .learning_data import load_labelled, short_name, split_holdout
+from .progressbar import ProgressBar
 
 
 def register(sub) -> None:
-    pass
+    p = sub.add_parser("train", help="train a seam model on meshes with UV maps (or seam label sidecars)")
+    p.add_argument("data", nargs="+", help="mesh files or folders (searched recursively)")
+    p.add_argument("--val", nargs="+", help="validation meshes (default: hold out the last 20%% of DATA)")
+    p.add_argument("--arch", choices=ARCHITECTURES, default="fast",
+                   help="network (default: fast, the benchmarked quick-retrain recipe)")
+    p.add_argument("--config", help="TrainConfig JSON file (the flags below override it)")
+    p.add_argument("--epochs", type=int, help="maximum epochs")
+    p.add_argument("--patience", type=int, help="early-stopping patience in epochs (default 50)")
+    p.add_argument("--lr", type=float, help="Adam learning rate")
+    p.add_argument("--seam-weight", type=float, help="cross-entropy weight of the seam class")
+    p.add_argument("--dual", choices=DUAL_KINDS, help="dual graph (default line)")
+    p.add_argument("--hidden", type=int, help="hidden width")
+    p.add_argument("--layers", type=int, help="graph convolution layers")
+    p.add_argument("--batch", type=int, help="meshes per optimizer step")
+    p.add_argument("--max-seconds", type=float, help="stop after the epoch that crosses this wall time")
+    p.add_argument("--seed", type=int, help="random seed (default 0)")
+    p.add_argument("--group", help="OBJ group to take from every file (e.g. body)")
+    p.add_argument("--out", required=True, help="model folder to write (replaced atomically if it exists)")
+    p.set_defaults(func=run)
+
+
+def build_config(args) -> TrainConfig:
+    """The TrainConfig a command line asks for: ``--config`` or the architecture's defaults, then the flags."""
+    if args.config:
+        try:
+            config = TrainConfig.from_json(Path(args.config).read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise GraphSeamError(f"{args.config}: cannot read config ({exc.strerror})") from None
+        except json.JSONDecodeError as exc:
+            raise GraphSeamError(f"{args.config}: not valid JSON ({exc})") from None
+        except ConfigError as exc:
+            raise GraphSeamError(f"{args.config}: {exc}") from None
+        if args.arch != "fast":
+            config = replace(config, model=replace(config.model, arch=args.arch))
+    else:
+        config = fast_default() if args.arch == "fast" else paper_default(args.arch)
+    model_changes = {k: v for k, v in (("dual", args.dual), ("hidden", args.hidden), ("layers", args.layers))
+                     if v is not None}
+    changes = {k: v for k, v in (("max_epochs", args.epochs), ("patience", args.patience), ("lr", args.lr),
+                                 ("seam_weight", args.seam_weight), ("batch_meshes", args.batch),
+                                 ("max_seconds", args.max_seconds), ("seed", args.seed)) if v is not None}
+    if model_changes:
+        changes["model"] = replace(config.model, **model_changes)
+    return replace(config, **changes) if changes else config
+
+
+def run(args) -> int:
+    config = build_config(args)
+    with ProgressBar(enabled=False if args.quiet else None) as bar:
+        data = load_labelled(args.data, args.group, "training", progress=bar)
+        if args.val:
+            train_set, val_set = data, load_labelled(args.val, args.group, "validation", progress=bar)
+        else:
+            train_set, val_set = split_holdout(data)
+            if not args.quiet:
+                if val_set:
+                    print(f"no --val given: holding out {len(val_set)} of {len(data)} meshes for validation "
+                          f"({', '.join(short_name(m.name) for m, _ in val_set)})", file=sys.stderr)
+                else:
+                    print("no --val given and only one mesh: training without validation (the training loss "
+                          "selects the best epoch)", file=sys.stderr)
+        from ..checkpoint import save_model
+        from ..training import train
+
+        result = train(train_set, val_set, config, progress=bar)
+    metadata = {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                "training_seconds": round(result.seconds, 3)}
+    save_model(args.out, result.model, metadata)
+    best = result.history[result.best_epoch] if result.best_epoch >= 0 else {}
+    summary = ", ".join(f"{k} {best[k]:.4f}" for k in ("loss", "val_loss", "val_tpr", "val_fpr", "val_f1")
+                        if k in best)
+    print(f"trained {config.model.arch} on {len(train_set)} mesh(es) in {result.seconds:.1f} s: "
+          f"{len(result.history)} epoch(s), stopped by {result.stop_reason}; best epoch {result.best_epoch}"
+          f"{': ' + summary if summary else ''}; saved to {args.out}")
+    return 0
