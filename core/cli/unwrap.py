@@ -1,5 +1,113 @@
-"""``graphseam unwrap``: being written (placeholder so the CLI parser can be built)."""
+"""``graphseam unwrap MESH (--model DIR | --from-uv | --seams FILE) --out OUT.{obj,glb}``: seams to a UV map."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import GraphSeamError, MeshError
+from ..io import load_mesh
+from ..mesh import Mesh
 
 
 def register(sub) -> None:
-    pass
+    p = sub.add_parser("unwrap", help="cut, flatten, pack and export a UV map from seams or a model")
+    p.add_argument("mesh")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--model", help="model folder: predict seam probabilities, then post-process them")
+    src.add_argument("--from-uv", action="store_true", help="re-flatten the file's own UV seams")
+    src.add_argument("--seams", help=".npz with `seams` or `probabilities` over the canonical edges (+ `edges` "
+                                     "to check), or a seam label sidecar (.seams.json)")
+    p.add_argument("--group", help="OBJ group to take (e.g. body)")
+    p.add_argument("--threshold", type=float, default=None, help="seam probability threshold (default 0.5)")
+    p.add_argument("--skeleton-distance", type=int, default=None, help="skeleton distance in edges (default 3)")
+    p.add_argument("--min-shell-faces", type=int, default=None, help="merge shells smaller than this")
+    p.add_argument("--no-dst", action="store_true", help="skip the Distortion Steiner Tree")
+    p.add_argument("--quality", choices=("preview", "final"), default="final")
+    p.add_argument("--out", required=True, help="output .obj or .glb/.gltf")
+    p.add_argument("--report", help="write every figure to this JSON file")
+    p.set_defaults(func=run)
+
+
+def read_seam_file(mesh: Mesh, path: str | Path) -> tuple[str, np.ndarray]:
+    """``("seams", (E,) bool)`` or ``("probabilities", (E,) float)`` from an ``.npz`` or a label sidecar."""
+    path = Path(path)
+    if not path.is_file():
+        raise MeshError(path, "file not found")
+    if path.suffix.lower() == ".json":
+        from ..labels import load_seam_labels
+        return "seams", load_seam_labels(mesh, path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise MeshError(path, f"not a readable .npz file ({exc})") from None
+    if "edges" in data:
+        edges = np.asarray(data["edges"])
+        if edges.shape != mesh.edges.shape or not np.array_equal(edges, mesh.edges):
+            raise MeshError(path, f"its `edges` do not match the canonical edges of {mesh.name} "
+                                  f"({edges.shape[0] if edges.ndim else 0} vs {mesh.n_edges} edges): "
+                                  "it was written for another mesh")
+    for key in ("seams", "probabilities"):
+        if key in data:
+            values = np.asarray(data[key])
+            if values.shape != (mesh.n_edges,):
+                raise MeshError(path, f"`{key}` has shape {values.shape}, expected ({mesh.n_edges},) "
+                                      f"(one per canonical edge of {mesh.name})")
+            return key, values.astype(bool) if key == "seams" else values.astype(np.float64)
+    raise MeshError(path, f"has neither `seams` nor `probabilities` (keys: {', '.join(data) or 'none'})")
+
+
+def run(args) -> int:
+    from ..export import EXPORT_SUFFIXES, export_uv_map, write_report
+    from ..postprocess import PostprocessParams, postprocess_stages
+    from ..unwrap import UnwrapOptions, unwrap
+
+    out = Path(args.out)
+    if out.suffix.lower() not in EXPORT_SUFFIXES:
+        raise GraphSeamError(f"--out must end in one of {', '.join(EXPORT_SUFFIXES)}, got {out.name}")
+    mesh = load_mesh(args.mesh, group=args.group)
+    defaults = PostprocessParams()
+    params = PostprocessParams(
+        threshold=defaults.threshold if args.threshold is None else args.threshold,
+        skeleton_distance=defaults.skeleton_distance if args.skeleton_distance is None else args.skeleton_distance,
+        min_shell_faces=defaults.min_shell_faces if args.min_shell_faces is None else args.min_shell_faces,
+        dst=not args.no_dst)
+    seconds: dict[str, float] = {}
+    probabilities = None
+    if args.from_uv:
+        if not mesh.has_uvs:
+            raise MeshError(args.mesh, "--from-uv needs a mesh with texture coordinates (vt); this one has none")
+        seams = mesh.uv_seams
+    elif args.model:
+        from ..checkpoint import load_model
+        from ..predict import predict
+        t = time.perf_counter()
+        probabilities = predict(mesh, load_model(args.model))
+        seconds["predict"] = time.perf_counter() - t
+    else:
+        kind, values = read_seam_file(mesh, args.seams)
+        if kind == "seams":
+            seams = values
+        else:
+            probabilities = values
+    if probabilities is not None:
+        stages = postprocess_stages(mesh, probabilities, params, seconds)
+        seams = stages["dst" if params.dst else "merge"]
+    result = unwrap(mesh, seams, UnwrapOptions(quality=args.quality))
+    report = dict(result.report)
+    report["seconds"] = {**{k: round(v, 6) for k, v in seconds.items()}, **report["seconds"]}
+    if probabilities is not None:
+        report["postprocess"] = params.to_dict()
+    export_uv_map(out, mesh, result)
+    if args.report:
+        write_report(args.report, report)
+    print(f"{mesh.name}: {report['shells']} shells, {report['flips']} flips, "
+          f"area distortion {report['area_distortion']:.4f}, angle distortion {report['angle_distortion']:.4f}, "
+          f"seam length {report['seam_length']:.3f}, utilization {report['utilization']:.3f}, "
+          f"{report['added_cut_edges']} added cut edges; wrote {out}"
+          + (f" and {args.report}" if args.report else ""))
+    return 0
