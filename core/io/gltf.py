@@ -347,7 +347,9 @@ def read_gltf(path: str | Path, group: str | None = None) -> Mesh:
         return _read_document(d, group)
     except MeshError:
         raise
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+    except KeyError as exc:
+        raise MeshError(path, f"malformed glTF (a required property {exc} is missing)") from None
+    except (TypeError, ValueError, IndexError, AttributeError) as exc:
         raise MeshError(path, f"malformed glTF ({type(exc).__name__}: {exc})") from None
 
 

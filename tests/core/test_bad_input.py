@@ -174,3 +174,61 @@ def test_cli_info_warns_on_repairs_and_succeeds(corpus):
         assert proc.returncode == 0, proc.stderr
         assert f"warning: {corpus / name}: " in proc.stderr and fragment in proc.stderr
         assert '"faces"' in proc.stdout
+
+
+def test_mutated_files_give_mesh_errors_from_the_readers(tmp_path):
+    """Truncated, byte-flipped and spliced copies of valid files of every format: each loads or raises a
+    MeshError written by the reader itself (not load_mesh's safety net), quickly."""
+    import time
+
+    import numpy as np
+
+    from core.io.obj import write_obj
+    from core.io.ply import write_ply
+
+    grid = seam_grid(3)
+    writers = {"a.glb": write_gltf, "a.gltf": write_gltf, "a.ply": write_ply,
+               "b.ply": lambda p, m: write_ply(p, m, binary=False), "a.obj": write_obj}
+    rng = np.random.default_rng(7)
+    slowest, outcomes = 0.0, {"loaded": 0, "error": 0}
+    for name, write in writers.items():
+        write(tmp_path / name, grid)
+        data = (tmp_path / name).read_bytes()
+        for trial in range(60):
+            d = bytearray(data)
+            if trial % 3 == 0:
+                d = d[:rng.integers(0, len(d))]
+            elif trial % 3 == 1:
+                for _ in range(rng.integers(1, 6)):
+                    d[rng.integers(0, len(d))] = rng.integers(0, 256)
+            else:
+                i = rng.integers(0, len(d))
+                d = d[:i] + rng.integers(0, 256, rng.integers(1, 20)).astype(np.uint8).tobytes() + d[i:]
+            path = tmp_path / ("mutant" + Path(name).suffix)
+            path.write_bytes(bytes(d))
+            start = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                try:
+                    load_mesh(path)
+                    outcomes["loaded"] += 1
+                except MeshError as exc:
+                    assert str(exc).startswith(f"{path}: ")
+                    assert "cannot be read as" not in str(exc), f"{name} trial {trial}: {exc}"
+                    outcomes["error"] += 1
+            slowest = max(slowest, time.perf_counter() - start)
+    assert outcomes["error"] > 150 and sum(outcomes.values()) == 300
+    assert slowest < 5.0
+
+
+def test_reader_slip_still_names_the_file(tmp_path, monkeypatch):
+    import core.io.obj
+
+    def slip(path, group=None):
+        raise IndexError("list index out of range")
+
+    monkeypatch.setattr(core.io.obj, "read_obj", slip)
+    path = tmp_path / "x.obj"
+    path.write_text(TRI + "f 1 2 3\n")
+    with pytest.raises(MeshError, match=r"x\.obj: cannot be read as OBJ \(IndexError: list index out of range\)"):
+        load_mesh(path)
