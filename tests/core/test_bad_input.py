@@ -232,3 +232,20 @@ def test_reader_slip_still_names_the_file(tmp_path, monkeypatch):
     path.write_text(TRI + "f 1 2 3\n")
     with pytest.raises(MeshError, match=r"x\.obj: cannot be read as OBJ \(IndexError: list index out of range\)"):
         load_mesh(path)
+
+
+def test_training_mesh_without_uvs_is_named(tmp_path):
+    import core.cli.train
+
+    if not hasattr(core.cli.train, "run"):
+        pytest.skip("graphseam train is not written yet")
+    good = tmp_path / "labelled.obj"
+    from core.io.obj import write_obj
+
+    write_obj(good, seam_grid(3))
+    bare = tmp_path / "bare.obj"
+    bare.write_text(TRI + "v 1 1 0\nf 1 2 3\nf 2 4 3\n")
+    proc = _cli(["--quiet", "train", str(good), str(bare), "--epochs", "1", "--out", str(tmp_path / "model")])
+    assert proc.returncode == 2, proc.stderr
+    assert f"graphseam train: error: {bare}: has no UV map and no seam label sidecar" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "model").exists()
