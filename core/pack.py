@@ -1,10 +1,10 @@
 """Packing flattened shells into the unit square with xatlas.
 
 Each shell is first turned (a rotation, never a mirror) so its minimum-area bounding rectangle is axis aligned
-and taller than wide; xatlas then packs the charts with ``rotate_charts`` off, which in xatlas 0.0.11 still
-allows 180° turns but never mirrors (checked after packing: any shell whose orientation came back reversed is
-mirrored back in place). The texel density is uniform: xatlas scales every chart by the same factor, and the
-atlas is scaled isotropically into the unit square (its longer side becomes 1).
+and taller than wide; xatlas then packs the charts with ``rotate_charts`` off (xatlas 0.0.11 may still turn a
+chart by 180°). xatlas only chooses placements: each shell's placement is read back as a rotation and a
+translation, applied with one common scale to the float64 UVs (see :func:`pack`), so a shell is never mirrored
+and the texel density is uniform; the atlas is scaled isotropically into the unit square.
 """
 
 from __future__ import annotations
@@ -61,14 +61,33 @@ def rotate_shells(uv: np.ndarray, shell_of_vertex: np.ndarray, n_shells: int) ->
     return out
 
 
+def _spread(uv: np.ndarray, shell_of_vertex: np.ndarray, n_shells: int) -> np.ndarray:
+    """Lay shells out on a grid of disjoint cells (xatlas merges charts whose UVs overlap)."""
+    lo = np.full((n_shells, 2), np.inf)
+    hi = np.full((n_shells, 2), -np.inf)
+    np.minimum.at(lo, shell_of_vertex, uv)
+    np.maximum.at(hi, shell_of_vertex, uv)
+    cell = float((hi - lo).max()) * 1.1 + 1e-9
+    cols = int(np.ceil(np.sqrt(n_shells)))
+    idx = np.arange(n_shells)
+    origin = np.stack([idx % cols, idx // cols], 1) * cell
+    return uv - lo[shell_of_vertex] + origin[shell_of_vertex]
+
+
 def pack(uv: np.ndarray, faces: np.ndarray, shell_of_face: np.ndarray, shell_of_vertex: np.ndarray,
          n_shells: int, options: PackOptions = PackOptions()) -> tuple[np.ndarray, float]:
     """Pack shells laid out at any positions (``uv (Vc,2)`` over cut vertices, ``faces (F,3)``) into the unit
-    square. Returns ``(corner_uvs (F,3,2), utilization)`` where utilization = UV area covered / 1."""
+    square. Returns ``(corner_uvs (F,3,2), utilization)`` where utilization = UV area covered / 1.
+
+    xatlas only decides where each shell goes: the placement is read back as one rotation + translation per
+    shell (a least-squares fit, which cannot mirror) with one common scale, and applied to the float64 UVs, so
+    packing never changes a shell's shape or orientation.
+    """
     if options.rotate:
         uv = rotate_shells(uv, shell_of_vertex, n_shells)
+    spread = _spread(uv, shell_of_vertex, n_shells)
     atlas = xatlas.Atlas()
-    atlas.add_uv_mesh(np.ascontiguousarray(uv, dtype=np.float32), np.ascontiguousarray(faces, dtype=np.uint32))
+    atlas.add_uv_mesh(np.ascontiguousarray(spread, dtype=np.float32), np.ascontiguousarray(faces, dtype=np.uint32))
     po = xatlas.PackOptions()
     po.rotate_charts = False
     po.rotate_charts_to_axis = False
@@ -76,22 +95,36 @@ def pack(uv: np.ndarray, faces: np.ndarray, shell_of_face: np.ndarray, shell_of_
     po.resolution = int(options.resolution)
     po.bilinear = True
     atlas.generate(xatlas.ChartOptions(), po)
-    _, indices, packed = atlas[0]
+    vmapping, indices, packed = atlas[0]
     if len(indices) != len(faces):
         raise RuntimeError(f"xatlas returned {len(indices)} faces for {len(faces)}")
-    corner = packed[indices].astype(np.float64) * np.array([atlas.width, atlas.height], dtype=np.float64)
-    corner /= float(max(atlas.width, atlas.height))
-    # Never mirrored: restore any shell whose orientation came back reversed, in place within its box.
-    before = np.bincount(shell_of_face, weights=signed_areas(uv, faces), minlength=n_shells)
-    a = corner[:, 1] - corner[:, 0]
-    b = corner[:, 2] - corner[:, 0]
-    after = np.bincount(shell_of_face, weights=0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), minlength=n_shells)
-    for s in np.flatnonzero(np.sign(before) * np.sign(after) < 0).tolist():
-        m = shell_of_face == s
-        u = corner[m][..., 0]
-        corner[m, :, 0] = u.min() + u.max() - u
-    corner = np.clip(corner, 0.0, 1.0)
-    a = corner[:, 1] - corner[:, 0]
-    b = corner[:, 2] - corner[:, 0]
-    utilization = float(np.abs(0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])).sum())
+    out_uv = packed.astype(np.float64) * np.array([atlas.width, atlas.height], dtype=np.float64)
+    out_uv /= float(max(atlas.width, atlas.height))
+    # Per shell, fit out = c + a * (in - m) with a complex a = s e^{i theta} (rotation and scale only).
+    src = spread[faces].reshape(-1, 2)
+    dst = out_uv[indices].reshape(-1, 2)
+    sh = np.repeat(shell_of_face, 3)
+    cnt = np.maximum(np.bincount(sh, minlength=n_shells), 1)
+    m_in = np.stack([np.bincount(sh, weights=src[:, k], minlength=n_shells) for k in (0, 1)], 1) / cnt[:, None]
+    m_out = np.stack([np.bincount(sh, weights=dst[:, k], minlength=n_shells) for k in (0, 1)], 1) / cnt[:, None]
+    zi = (src[:, 0] - m_in[sh, 0]) + 1j * (src[:, 1] - m_in[sh, 1])
+    zo = (dst[:, 0] - m_out[sh, 0]) + 1j * (dst[:, 1] - m_out[sh, 1])
+    num = np.bincount(sh, weights=(np.conj(zi) * zo).real, minlength=n_shells) + 1j * np.bincount(
+        sh, weights=(np.conj(zi) * zo).imag, minlength=n_shells)
+    den = np.bincount(sh, weights=np.abs(zi) ** 2, minlength=n_shells)
+    a = np.where(den > 0, num / np.where(den > 0, den, 1.0), 1.0)
+    scale = float(np.median(np.abs(a[den > 0]))) if (den > 0).any() else 1.0
+    rot = np.exp(1j * np.angle(a))
+    zv = (spread[:, 0] - m_in[shell_of_vertex, 0]) + 1j * (spread[:, 1] - m_in[shell_of_vertex, 1])
+    zv = zv * rot[shell_of_vertex] * scale
+    placed = np.stack([zv.real, zv.imag], 1) + m_out[shell_of_vertex]
+    # Keep inside the unit square (a fit residual can poke out by a hair).
+    lo, hi = placed.min(0), placed.max(0)
+    ext = float(max((hi - lo).max(), 1e-300))
+    if lo.min() < 0 or hi.max() > 1:
+        placed = (placed - np.minimum(lo, 0)) / max(ext, 1.0)
+    corner = placed[faces]
+    a2 = corner[:, 1] - corner[:, 0]
+    b2 = corner[:, 2] - corner[:, 0]
+    utilization = float(np.abs(0.5 * (a2[:, 0] * b2[:, 1] - a2[:, 1] * b2[:, 0])).sum())
     return corner, utilization
