@@ -204,9 +204,9 @@ def labels_for(mesh: Mesh, sidecar: str | Path | None = None) -> np.ndarray | No
     """
     if sidecar is not None:
         return load_seam_labels(mesh, sidecar)
-    default = sidecar_path(mesh.name)
-    if default.is_file():
-        return load_seam_labels(mesh, default)
+    # Only a mesh read from a file has a default sidecar (a generated mesh's name is not a path).
+    if Path(mesh.name).is_file() and sidecar_path(mesh.name).is_file():
+        return load_seam_labels(mesh, sidecar_path(mesh.name))
     if mesh.has_uvs:
         return mesh.uv_seams.copy()
     return None

@@ -150,20 +150,42 @@ def _cli(args: list[str]) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=CLI_TIMEOUT)
 
 
-def test_cli_info_reports_every_bad_file(corpus):
-    cases = [(n, f) for n, _, f in ERRORS] + SPECIAL
-    def run(case):
-        name, fragment = case
-        args = ["info", str(corpus / name)] + (["--group", GROUPS[name]] if name in GROUPS else [])
-        return name, fragment, _cli(args)
-    with ThreadPoolExecutor(max_workers=4) as pool:
-        results = list(pool.map(run, cases))
+def _info_args(corpus: Path, name: str) -> list[str]:
+    return ["info", str(corpus / name)] + (["--group", GROUPS[name]] if name in GROUPS else [])
+
+
+def _cli_problem(corpus, name, fragment, rc, stderr, stdout) -> str | None:
+    expected = f"graphseam info: error: {corpus / name}: "
+    if rc != 2 or expected not in stderr or fragment not in stderr or "Traceback" in stderr or stdout:
+        return f"{name}: rc={rc} stderr={stderr!r} stdout={stdout[:200]!r}"
+    return None
+
+
+def test_cli_info_reports_every_bad_file(corpus, capsys):
+    """Every corpus file through the console entry point, in this process (fast)."""
+    import main
+
     problems = []
-    for name, fragment, proc in results:
-        expected = f"graphseam info: error: {corpus / name}: "
-        if proc.returncode != 2 or expected not in proc.stderr or fragment not in proc.stderr \
-                or "Traceback" in proc.stderr or proc.stdout:
-            problems.append(f"{name}: rc={proc.returncode} stderr={proc.stderr!r} stdout={proc.stdout[:200]!r}")
+    for name, fragment in [(n, f) for n, _, f in ERRORS] + SPECIAL:
+        rc = main.cli(_info_args(corpus, name))
+        out = capsys.readouterr()
+        problems.append(_cli_problem(corpus, name, fragment, rc, out.err, out.out))
+    problems = [p for p in problems if p]
+    assert not problems, "\n".join(problems)
+
+
+# One case per reader and per kind of path problem, run as real `graphseam info` processes.
+SUBPROCESS_CASES = ["missing.obj", "folder.obj", "pipe.obj", "garbage.obj", "index_negative.obj", "truncated.glb",
+                    "dangling.gltf", "garbage.ply", "mesh.stl", "no_group.obj"]
+
+
+def test_cli_info_exit_status_and_stderr_in_subprocesses(corpus):
+    fragments = dict([(n, f) for n, _, f in ERRORS] + SPECIAL)
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        results = list(pool.map(lambda name: (name, _cli(_info_args(corpus, name))), SUBPROCESS_CASES))
+    problems = [_cli_problem(corpus, name, fragments[name], proc.returncode, proc.stderr, proc.stdout)
+                for name, proc in results]
+    problems = [p for p in problems if p]
     assert not problems, "\n".join(problems)
 
 
