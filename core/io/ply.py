@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeshError
+from ..errors import MeshError, warn_repair
 from ..mesh import Mesh
 from .atomic import atomic_write_bytes
 
@@ -226,8 +226,11 @@ def read_ply(path: str | Path) -> Mesh:
     index_prop = None if face_el is None else (face_el.prop("vertex_indices") or face_el.prop("vertex_index"))
     if face_el is None or face_el.count == 0 or index_prop is None:
         raise MeshError(path, "no faces (a PLY point cloud or a file without a face element)")
-    polys = [np.asarray(p).astype(np.int64).tolist() for p in table["face"][index_prop[0]]]
+    raw_polys = table["face"][index_prop[0]]
     n_v = len(positions)
+    if isinstance(raw_polys, np.ndarray) and raw_polys.ndim == 2 and raw_polys.shape[1] == 3:
+        return _triangles_mesh(path, positions, raw_polys.astype(np.int64), table, face_el, by_name)
+    polys = [np.asarray(p).astype(np.int64).tolist() for p in raw_polys]
     for f, p in enumerate(polys):
         if len(p) < 3:
             raise MeshError(path, f"face {f} has {len(p)} vertices (a face needs at least 3)")
@@ -260,6 +263,54 @@ def read_ply(path: str | Path) -> Mesh:
             positions, index = weld_positions(positions)
             polys = [index[p].tolist() for p in polys]
     return _triangulate(path, positions, texcoords, polys, polys_t, [0] * len(polys), ["default"])
+
+
+def _triangles_mesh(path: Path, positions: np.ndarray, faces: np.ndarray, table: dict, face_el: _Element,
+                    by_name: dict) -> Mesh:
+    """The all-triangles case, vectorized: same checks and repairs as the polygon path."""
+    from .gltf import weld_positions
+
+    n_v = len(positions)
+    bad = np.flatnonzero((faces < 0).any(axis=1) | (faces >= n_v).any(axis=1))
+    if len(bad):
+        row = faces[bad[0]]
+        value = int(row.min()) if row.min() < 0 else int(row.max())
+        raise MeshError(path, f"face {int(bad[0])}: vertex index {value} out of range (the file has {n_v} vertices)")
+    corner_uvs = None
+    if face_el.prop("texcoord"):
+        tex = table["face"]["texcoord"]
+        if not (isinstance(tex, np.ndarray) and tex.ndim == 2 and tex.shape[1] == 6):
+            raise MeshError(path, "texcoord lists must hold 6 values per triangle")
+        corner_uvs = tex.reshape(-1, 3, 2)
+    else:
+        vx = table["vertex"]
+        uv_names = next((names for names in _UV_NAMES if all(by_name["vertex"].prop(n) for n in names)), None)
+        if uv_names is not None:
+            uv = np.column_stack([np.asarray(vx[n], dtype=np.float64) for n in uv_names])
+            corner_uvs = uv[faces]
+            if not np.isfinite(positions).all():
+                raise MeshError(path, f"{int((~np.isfinite(positions).all(axis=1)).sum())} vertex position(s) "
+                                      "are NaN or infinite")
+            positions, index = weld_positions(positions)
+            faces = index[faces]
+    ok = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    if not ok.any():
+        raise MeshError(path, "every face is degenerate (repeated vertices); nothing left")
+    if not ok.all():
+        warn_repair(path, f"dropped {int((~ok).sum())} degenerate face(s) with repeated vertices")
+    n_polygons = len(faces)
+    faces = faces[ok]
+    corner_uvs = None if corner_uvs is None else corner_uvs[ok]
+    if corner_uvs is not None and not np.isfinite(corner_uvs).all():
+        raise MeshError(path, "texture coordinates contain NaN or infinite values")
+    used, faces = np.unique(faces, return_inverse=True)
+    vertices = positions[used]
+    if not np.isfinite(vertices).all():
+        bad_v = ~np.isfinite(vertices).all(axis=1)
+        raise MeshError(path, f"{int(bad_v.sum())} vertex position(s) are NaN or infinite (the first is vertex "
+                              f"{int(used[np.flatnonzero(bad_v)[0]])})")
+    return Mesh(vertices=vertices, faces=faces.reshape(-1, 3), corner_uvs=corner_uvs, name=str(path),
+                metadata={"source_vertex_ids": used, "n_polygons": n_polygons})
 
 
 def ply_bytes(mesh: Mesh, corner_uvs: np.ndarray | None = None, binary: bool = True) -> bytes:

@@ -1,0 +1,101 @@
+"""Mesh loading and writing speed on the real artist meshes: ``python bench/bench_io.py [--runs N]``.
+
+Prints a markdown table and writes it to bench/results/io.md. Timings are medians of N runs after one warm-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from core.io import load_mesh  # noqa: E402
+from core.io.gltf import write_gltf  # noqa: E402
+from core.io.obj import write_obj  # noqa: E402
+from core.io.ply import write_ply  # noqa: E402
+from core.labels import load_seam_labels, save_seam_labels  # noqa: E402
+
+DATA = ROOT.parent / "shared" / "data"
+CASES = [
+    ("makehuman/base/base.obj", "body"),
+    ("godot_demo_projects/originals/dutch_ship_medium_1k.gltf", None),
+    ("godot_demo_projects/dutch_ship_medium_hull.obj", None),
+    ("godot_demo_projects/originals/plastic_monobloc_chair_01_1k.gltf", None),
+    ("godot_demo_projects/originals/squash_the_creeps_mob.glb", None),
+]
+
+
+def median_ms(fn, runs: int) -> float:
+    fn()
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return 1000 * statistics.median(times)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--runs", type=int, default=5)
+    args = parser.parse_args()
+    warnings.simplefilter("ignore")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for rel, group in CASES:
+            path = DATA / rel
+            if not path.exists():
+                print(f"skipping {rel}: ../shared/data absent", file=sys.stderr)
+                continue
+            mesh = load_mesh(path, group=group)
+            load = median_ms(lambda: load_mesh(path, group=group), args.runs)
+            glb = tmp / "m.glb"
+            ply = tmp / "m.ply"
+            obj = tmp / "m.obj"
+            side = tmp / "m.seams.json"
+            w_glb = median_ms(lambda: write_gltf(glb, mesh), args.runs)
+            r_glb = median_ms(lambda: load_mesh(glb), args.runs)
+            w_ply = median_ms(lambda: write_ply(ply, mesh), args.runs)
+            r_ply = median_ms(lambda: load_mesh(ply), args.runs)
+            w_obj = median_ms(lambda: write_obj(obj, mesh), args.runs)
+            seams = mesh.uv_seams
+            w_side = median_ms(lambda: save_seam_labels(side, mesh, seams), args.runs)
+            r_side = median_ms(lambda: load_seam_labels(mesh, side), args.runs)
+            same = all((load_mesh(p).uv_seams == seams).all() for p in (glb, ply, obj))
+            rows.append((f"{Path(rel).name}" + (f" ({group})" if group else ""), mesh.n_faces, int(seams.sum()),
+                         load, w_glb, r_glb, w_ply, r_ply, w_obj, w_side, r_side, same))
+    load_avg = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    lines = [
+        f"# Mesh I/O timings (ms, median of {args.runs} runs after a warm-up)",
+        "",
+        f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
+        f"1-min load average {load_avg:.1f} while measuring. The cores are shared with other engineers working at "
+        "the same time, so these timings are pessimistic.",
+        "",
+        "| mesh | triangles | seams | load source | write .glb | read .glb | write .ply | read .ply | write .obj "
+        "| save sidecar | load sidecar | seams identical after each round trip |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r[0]} | {r[1]} | {r[2]} | " + " | ".join(f"{x:.1f}" for x in r[3:11]) +
+                     f" | {'yes' if r[11] else 'NO'} |")
+    table = "\n".join(lines) + "\n"
+    print(table)
+    out = ROOT / "bench" / "results" / "io.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
