@@ -26,6 +26,7 @@ from .view3d import MeshView
 
 AUTOSAVE_MS = 1000
 DEMO_SEED = 0
+_DEMO_CACHE: dict = {}  # the demo is generated (about a second); meshes are never modified in place
 
 
 class MainWindow(QtWidgets.QMainWindow):
@@ -124,7 +125,7 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def open_demo(self) -> None:
         try:
-            mesh = pipeline.demo_mesh(DEMO_SEED)
+            mesh = _DEMO_CACHE.get(DEMO_SEED) or _DEMO_CACHE.setdefault(DEMO_SEED, pipeline.demo_mesh(DEMO_SEED))
         except GraphSeamError as exc:
             self.show_error(str(exc))
             return

@@ -1,0 +1,151 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from graphseam_gui import pipeline
+from tests.gui.conftest import set_threshold_for_some_seams
+
+pytestmark = pytest.mark.gui
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def image_variance(image: QtGui.QImage) -> float:
+    image = image.convertToFormat(QtGui.QImage.Format_RGB32)
+    arr = np.frombuffer(image.constBits(), np.uint8).reshape(image.height(), image.bytesPerLine())
+    return float(arr[:, : image.width() * 4].reshape(image.height(), image.width(), 4)[:, :, :3].var())
+
+
+def test_window_opens_on_demo_with_prediction_and_seams(window):
+    doc = window.doc
+    assert doc.mesh.name.startswith("demo_creature")
+    assert doc.model is not None and doc.probabilities.shape == (doc.mesh.n_edges,)
+    set_threshold_for_some_seams(window)
+    assert doc.seam_source == "prediction"
+    assert doc.seams.any()
+    # the thick seam lines are exactly the current seams, one line cell each
+    seam_cells = window.view3d.seams_poly.lines.reshape(-1, 3)[:, 1:]
+    assert np.array_equal(seam_cells, doc.mesh.edges[doc.seams])
+    # the edge actor holds one cell per canonical edge, coloured by probability
+    assert window.view3d.edges_poly.n_cells == doc.mesh.n_edges
+    assert np.array_equal(window.view3d.edges_poly.cell_data["seam probability"], doc.probabilities)
+    assert window.uv_view.poly.n_cells == doc.mesh.n_faces
+    assert window.stats.values["shells"].text() == str(doc.shell_count)
+
+
+def test_threshold_slider_gives_exactly_postprocess_seams(window):
+    doc = window.doc
+    slider = window.controls.threshold.slider
+    seen = []
+    for q in (0.9, 0.95, 0.98):
+        t = float(np.quantile(doc.probabilities, q))
+        slider.setValue(round(t * slider.maximum()))
+        assert window.controls.threshold.spin.value() == pytest.approx(slider.value() / slider.maximum())
+        assert doc.wait_idle(60000)
+        expected = pipeline.postprocess(doc.mesh, doc.probabilities, doc.settings)
+        assert doc.settings.threshold == pytest.approx(slider.value() / slider.maximum())
+        assert np.array_equal(doc.seams, expected)
+        assert window.view3d.seams_poly.n_cells == int(expected.sum())
+        seen.append(int(expected.sum()))
+    assert len(set(seen)) > 1  # the slider really moved the seams
+    # the number box drives the same setting and the slider follows
+    t = round(float(np.quantile(doc.probabilities, 0.96)), 3)
+    window.controls.threshold.spin.setValue(t)
+    assert doc.wait_idle(60000)
+    assert doc.settings.threshold == pytest.approx(t)
+    assert slider.value() == round(t * 1000)
+    assert np.array_equal(doc.seams, pipeline.postprocess(doc.mesh, doc.probabilities, doc.settings))
+
+
+def test_stale_updates_are_dropped(window):
+    """Many slider moves in a row end with the seams of the last value."""
+    doc = window.doc
+    slider = window.controls.threshold.slider
+    lo, hi = (round(1000 * float(np.quantile(doc.probabilities, q))) for q in (0.9, 0.99))
+    for k in range(lo, hi, max((hi - lo) // 12, 1)):
+        slider.setValue(k)
+        QtWidgets.QApplication.processEvents()
+    slider.setValue(hi)
+    assert doc.wait_idle(60000)
+    assert np.array_equal(doc.seams, pipeline.postprocess(doc.mesh, doc.probabilities, doc.settings))
+    assert doc.settings.threshold == pytest.approx(hi / 1000)
+
+
+def test_shell_selection_shows_in_both_views(window):
+    doc = window.doc
+    set_threshold_for_some_seams(window, 0.8)
+    # pick the shell of a face by clicking its centre in the UV view
+    uv = window.uv_view
+    face = int(np.argmax(doc.mesh.face_areas))
+    centre = np.r_[np.asarray(doc.unwrap_result.corner_uvs[face]).mean(axis=0), 0.0]
+    renderer = uv.plotter.renderer
+    renderer.SetWorldPoint(*centre, 1.0)
+    renderer.WorldToDisplay()
+    x, y, _ = renderer.GetDisplayPoint()
+    ratio = uv.plotter.interactor.devicePixelRatioF()
+    uv.click(x / ratio, uv.plotter.interactor.height() - y / ratio)
+    shell = int(doc.shell_of_face[face])
+    assert doc.selected_shell == shell
+    rgb = window.view3d.surface.cell_data["rgb"]
+    highlighted = np.all(rgb == [255, 196, 0], axis=1)
+    assert np.array_equal(highlighted, doc.shell_of_face == shell)
+    assert "selection" in uv.plotter.actors
+
+
+def test_bad_file_shows_error_and_window_survives(qtbot, window, tmp_path, monkeypatch):
+    shown = []
+    monkeypatch.setattr(QtWidgets.QMessageBox, "critical", lambda parent, title, text: shown.append(text))
+    window.interactive = True
+    bad = tmp_path / "broken.obj"
+    bad.write_bytes(b"v 0 0 0\nv 1 0 0\nf 1 2 9\n")
+    mesh_before = window.doc.mesh
+    assert not window.open_path(bad)
+    assert len(shown) == 1 and "broken.obj" in shown[0] and "out of range" in shown[0]
+    assert window.doc.mesh is mesh_before and window.isVisible()
+    assert not window.open_path(tmp_path / "missing.ply")
+    assert "file not found" in shown[-1]
+    # still usable: a good file opens
+    good = tmp_path / "tri.obj"
+    good.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0.2\nf 1 2 3\nf 2 4 3\n")
+    assert window.open_path(good)
+    assert window.doc.wait_idle(60000)
+    assert window.doc.mesh.n_faces == 2 and window.doc.probabilities.shape == (5,)
+
+
+def test_drop_a_mesh_file_opens_it(window, tmp_path):
+    good = tmp_path / "dropped.obj"
+    good.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    mime = QtCore.QMimeData()
+    mime.setUrls([QtCore.QUrl.fromLocalFile(str(good))])
+    event = QtGui.QDropEvent(QtCore.QPointF(10, 10), QtCore.Qt.CopyAction, mime, QtCore.Qt.LeftButton,
+                             QtCore.Qt.NoModifier)
+    window.dropEvent(event)
+    assert window.doc.mesh.n_faces == 1 and Path(window.doc.mesh.name).name == "dropped.obj"
+
+
+def test_screenshot_is_not_blank(window, tmp_path):
+    set_threshold_for_some_seams(window)
+    path = tmp_path / "shot.png"
+    assert window.save_screenshot(path)
+    image = QtGui.QImage(str(path))
+    assert image.width() > 800 and image.height() > 600
+    # the 3D view alone (not only the widget chrome) has content
+    view = window.view3d.plotter.interactor
+    top_left = view.mapTo(window, QtCore.QPoint(0, 0))
+    region = image.copy(top_left.x(), top_left.y(), view.width(), view.height())
+    assert image_variance(region) > 50.0
+    assert image_variance(image) > 50.0
+
+
+def test_run_app_screenshot(qapp, tmp_path, tiny_model_dir):
+    """`run_app(..., screenshot=PNG)` (what `main.py --screenshot` calls) renders once and returns 0."""
+    from graphseam_gui.app import run_app
+
+    out = tmp_path / "cli.png"
+    assert run_app(None, str(tiny_model_dir), str(out)) == 0
+    image = QtGui.QImage(str(out))
+    assert not image.isNull() and image_variance(image) > 50.0
+    bad = tmp_path / "bad.obj"
+    bad.write_text("garbage\n")
+    assert run_app(str(bad), str(tiny_model_dir), str(tmp_path / "bad.png")) == 2  # shown, but reported
