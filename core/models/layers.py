@@ -10,10 +10,15 @@ torch_geometric 2.8 names the GraphSAGE aggregators of Hamilton et al. as follow
 
 from __future__ import annotations
 
+import warnings
+
 import torch
 from torch import nn
-from torch_geometric.nn import GATConv, GCNConv, GINConv, SAGEConv
-from torch_geometric.utils import add_self_loops
+
+with warnings.catch_warnings():  # torch_geometric's import-time torch.jit.script calls warn on torch >= 2.10
+    warnings.simplefilter("ignore", DeprecationWarning)
+    from torch_geometric.nn import GATConv, GCNConv, GINConv, SAGEConv
+    from torch_geometric.utils import add_self_loops
 
 
 class SageGcn(nn.Module):
