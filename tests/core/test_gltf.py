@@ -5,6 +5,8 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from core.cli.info import mesh_info
 from core.errors import MeshError, MeshRepairWarning
@@ -329,3 +331,26 @@ def test_real_file_round_trip(tmp_path):
     back = read_gltf(tmp_path / "chair.glb")
     assert back.faces.tolist() == chair.faces.tolist()
     assert back.uv_seams.tolist() == chair.uv_seams.tolist() and int(back.uv_seams.sum()) == 1302
+
+
+def _shell_uv_mesh(n: int, cut_mask: np.ndarray) -> Mesh:
+    """seam_grid(n)'s geometry with UVs offset per shell of the cut ``cut_mask`` (over interior edges)."""
+    grid = seam_grid(n)
+    cut = np.zeros(grid.n_edges, bool)
+    interior = np.flatnonzero(grid.topology.interior)
+    cut[interior[cut_mask[:len(interior)]]] = True
+    _, shell = shell_labels(grid, cut)
+    uvs = grid.vertices[grid.faces][:, :, :2] / n + (10.0 * shell)[:, None, None] * np.array([1.0, 0.0])
+    return Mesh(grid.vertices, grid.faces, corner_uvs=uvs, name="shells")
+
+
+@settings(max_examples=25, deadline=None)
+@given(bits=st.lists(st.booleans(), min_size=40, max_size=40), binary=st.booleans())
+def test_round_trip_keeps_random_seams(tmp_path_factory, bits, binary):
+    mesh = _shell_uv_mesh(4, np.array(bits))
+    path = tmp_path_factory.mktemp("rt") / ("m.glb" if binary else "m.gltf")
+    write_gltf(path, mesh)
+    back = read_gltf(path)
+    assert back.faces.tolist() == mesh.faces.tolist()
+    assert back.uv_seams.tolist() == mesh.uv_seams.tolist()
+    assert shell_labels(back, back.uv_seams)[0] == shell_labels(mesh, mesh.uv_seams)[0]
