@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import torch
 from torch import nn
-from torch_geometric.nn import GATConv
 
-from .layers import make_conv
+from .layers import GATConv, make_conv
 
 FAST_ARCH = "sage-mean"
 """The convolution behind ``arch="fast"`` (chosen by bench/bench_fast_default.py; see docs/learning.md)."""
