@@ -61,14 +61,22 @@ def _argmax_per_group(values: np.ndarray, group: np.ndarray, n: int) -> np.ndarr
 
 
 def _pins(cut: CutMesh, shells: np.ndarray):
-    """Two far-apart pinned vertices per shell (farthest from the centroid, then farthest from that)."""
+    """Two far-apart pinned boundary vertices per shell: the boundary vertex farthest from the shell's
+    centroid, then the boundary vertex farthest from that (interior vertices when a shell has no boundary)."""
     sv = cut.shell_of_vertex
     n = cut.n_shells
     v = cut.vertices
+    topo = cut.topology
+    on_b = np.zeros(len(v), dtype=bool)
+    on_b[topo.edges[topo.boundary].reshape(-1)] = True
+    has_b = np.bincount(sv, weights=on_b, minlength=n) > 0
+    usable = on_b | ~has_b[sv]
     cnt = np.maximum(np.bincount(sv, minlength=n), 1)
     centre = np.stack([np.bincount(sv, weights=v[:, k], minlength=n) for k in range(3)], 1) / cnt[:, None]
-    a = _argmax_per_group(np.linalg.norm(v - centre[sv], axis=1), sv, n)
-    b = _argmax_per_group(np.linalg.norm(v - v[a][sv], axis=1), sv, n)
+    d0 = np.where(usable, np.linalg.norm(v - centre[sv], axis=1), -1.0)
+    a = _argmax_per_group(d0, sv, n)
+    d1 = np.where(usable, np.linalg.norm(v - v[a][sv], axis=1), -1.0)
+    b = _argmax_per_group(d1, sv, n)
     a, b = a[shells], b[shells]
     d = np.linalg.norm(v[a] - v[b], axis=1)
     return a, b, d
@@ -156,6 +164,38 @@ def tutte(cut: CutMesh, shell: int) -> np.ndarray | None:
     return uv
 
 
+def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.ndarray | None:
+    """Untangle a few flipped faces of one shell in place: the vertices within ``rings`` rings of the flipped
+    faces are re-placed as the uniform average of their neighbours (a local Tutte solve) with the vertices
+    around them held. Returns the new ``uv (Vc,2)`` or None when the shell still has a flipped face."""
+    fids = np.flatnonzero(cut.shell_of_face == shell)
+    faces = cut.faces[fids]
+    a = signed_areas(uv, faces)
+    region = np.zeros(len(cut.vertices), dtype=bool)
+    region[faces[a <= 0].reshape(-1)] = True
+    for _ in range(rings):
+        region[faces[region[faces].any(1)].reshape(-1)] = True
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    e = e[region[e].any(1)]
+    verts = np.unique(e)
+    free = region[verts]
+    if free.all():
+        return None
+    loc = np.searchsorted(verts, e)
+    n = len(verts)
+    adj = sp.coo_matrix((np.ones(2 * len(loc)), (np.r_[loc[:, 0], loc[:, 1]], np.r_[loc[:, 1], loc[:, 0]])),
+                        shape=(n, n)).tocsr()
+    adj.data[:] = 1.0
+    lap = (sp.diags(np.asarray(adj.sum(1)).ravel()) - adj).tocsr()
+    fi, ci = np.flatnonzero(free), np.flatnonzero(~free)
+    out = uv.copy()
+    sol = spsolve(lap[fi][:, fi].tocsc(), -lap[fi][:, ci] @ uv[verts[ci]])
+    out[verts[fi]] = np.asarray(sol).reshape(len(fi), 2)
+    if not np.isfinite(out).all() or (signed_areas(out, faces) <= 0).any():
+        return None
+    return out
+
+
 def symmetric_dirichlet(cut: CutMesh, uv: np.ndarray, fids: np.ndarray) -> float:
     """Area-weighted mean symmetric Dirichlet energy of faces ``fids`` (inf when a face is degenerate in UV)."""
     area, a_signed, s1, s2 = jacobian_terms(cut.vertices[cut.faces[fids]], uv[cut.faces[fids]])
@@ -196,6 +236,14 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
     bad = _flipped_shells(cut, uv, degen)
     bad |= has_degen
     loops = cut.shell_stats["boundary_loops"]
+    for s in np.flatnonzero(bad & ~has_degen).tolist():
+        # A few folded faces (LSCM's free boundary can fold a sharp corner): untangle them locally first.
+        for rings in (2, 5):
+            fixed = repair_flips(cut, uv, s, rings)
+            if fixed is not None:
+                uv = fixed
+                bad[s] = False
+                break
     for s in np.flatnonzero(bad).tolist():
         t = tutte(cut, s) if loops[s] == 1 else None
         if t is None:

@@ -4,8 +4,8 @@ See docs/postprocess.md for exactly how terminals and weights are chosen. In sho
 
 1. Shells are the face components of the mesh cut along ``S``. A seam edge is *separating* when its two faces lie
    in different shells, and *interior* (a dangling, incomplete seam) when both faces lie in the same shell.
-2. The mesh is cut along ``S`` and flattened (LSCM preview, per-shell scale so UV area = 3D area, with the cuts
-   that make shells flattenable); ``D_f`` is each face's UV/3D area ratio.
+2. The mesh is cut along ``S`` (plus the cuts that make every shell flattenable) and flattened with one LSCM
+   solve, each shell scaled so its UV area equals its 3D area; ``D_f`` is each face's UV/3D area ratio.
 3. Each edge that joins two faces of one shell gets the weight ``max(1 - |D_f1 - D_f2|, min_weight)``.
 4. In each shell that has interior seams, the terminals are the vertices of its interior seams plus its boundary
    (the separating seams around it and any open mesh boundary), which is already cut and so counts as one
@@ -96,6 +96,20 @@ def steiner_tree_edges(n_nodes: int, edges: np.ndarray, weights: np.ndarray, ter
     return np.sort(ids)
 
 
+def preview_face_ratio(mesh: Mesh, seams: np.ndarray) -> np.ndarray:
+    """``(F,)`` D_f of a quick map cut along ``seams``: the shells made flattenable (``core.cut.make_discs``),
+    one LSCM solve, each shell scaled so its UV area equals its 3D area. Used only to weigh DST edges, so the
+    rare folded face of a raw LSCM map (|a_f| is used) is not repaired here."""
+    from .cut import make_discs
+    from .distortion import face_distortion
+    from .flatten import degenerate_faces, lscm, normalize_shells
+
+    _, _, cut = make_discs(mesh, seams)
+    uv = normalize_shells(cut, lscm(cut, np.arange(cut.n_shells)))
+    uv = np.where(np.isfinite(uv), uv, 0.0)
+    return face_distortion(mesh, uv[cut.faces], cut.shell_of_face)["r"]
+
+
 def distortion_steiner_tree(mesh: Mesh, seams: np.ndarray, face_ratio: np.ndarray | None = None,
                             min_weight: float = 0.01) -> np.ndarray:
     """Replace the interior (non-separating) seams of every shell by a distortion-weighted Steiner tree.
@@ -108,7 +122,6 @@ def distortion_steiner_tree(mesh: Mesh, seams: np.ndarray, face_ratio: np.ndarra
     Returns the new seams ``(E,)`` bool.
     """
     from .skeleton import seam_eligible
-    from .unwrap import UnwrapOptions, unwrap
 
     seams = check_edge_array(mesh, seams, "seams").astype(bool) & mesh.topology.interior
     topo = mesh.topology
@@ -118,7 +131,7 @@ def distortion_steiner_tree(mesh: Mesh, seams: np.ndarray, face_ratio: np.ndarra
     if not interior_seam.any():
         return seams
     if face_ratio is None:
-        face_ratio = unwrap(mesh, seams, UnwrapOptions(quality="preview", pack=False)).face_ratio
+        face_ratio = preview_face_ratio(mesh, seams)
     separating = seams & ~interior_seam
     cm = cut_mesh(mesh, separating)
     ct = cm.topology
