@@ -1,14 +1,15 @@
 """The built-in demo family: procedural creatures whose seams are labelled by construction.
 
-No files are read. Each creature is box-modelled as a coarse quad cage (a torso block with legs, a neck and head
-and optionally a tail extruded from it), its seams are marked on cage edges, and the cage is smoothed by two
-Catmull-Clark steps; the two children of a cage seam edge stay seams. The seam style is the same for every creature:
+No files are read. Each character is box-modelled as a coarse quad cage (a torso block with limbs, a neck and head
+extruded from it: an upright biped with two arms and two legs, or a creature with four or six legs and usually a
+tail), its seams are marked on cage edges, and the cage is smoothed by two Catmull-Clark steps; the two children of
+a cage seam edge stay seams. The seam style is the same for every character:
 
-- a loop around the root of every leg, the neck and the tail;
-- a line along the inside of every leg (towards the body's midplane) and along the underside of neck+head and tail,
-  from the root loop to the tip;
-- a line along the middle of the back, from the neck loop to the tail loop (or the rear), and from each leg loop a
-  line up the flank to that back line.
+- a loop around the root of every limb (legs, arms), the neck and the tail;
+- a line along the inside of every limb (legs: towards the body's midplane; arms: the underside) and along the
+  underside of neck+head and tail, from the root loop to the tip;
+- a line along the middle of the back, from the neck loop to the tail loop (or the rear), and from each limb loop
+  a line over the flank to that back line.
 
 So every shell is a disc: each limb is a capped tube slit along one line, and the torso is a sphere whose holes
 are joined by a tree of cuts. Each shell is flattened with LSCM and the shells are shelf-packed into the unit
@@ -121,6 +122,68 @@ def _extrude(cage: _Cage, quad_ids: list[int], path: np.ndarray, scales: np.ndar
     cage.seam_path(line)
 
 
+def _neck_and_head(cage: _Cage, cells: dict, nx: int, rng: np.random.Generator, angle: float) -> None:
+    """Neck and head extruded from the 2x2 cells in the upper middle of the x = nx face, rising by ``angle``."""
+    neck_seg = int(rng.integers(2, 5))
+    head_seg = 3
+    neck_len = rng.uniform(0.5, 1.4)
+    head_len = rng.uniform(0.7, 1.2)
+    direction = np.array([np.cos(angle), 0.0, np.sin(angle)])
+    t = np.linspace(0, 1, neck_seg + 1)[1:]
+    neck_path = neck_len * t[:, None] * direction
+    head_t = np.linspace(0, 1, head_seg + 1)[1:]
+    head_path = neck_path[-1] + head_len * head_t[:, None] * np.array([1.0, 0.0, 0.15])
+    head_size = rng.uniform(1.0, 1.6)
+    scales = np.r_[np.linspace(0.85, 0.6, neck_seg), head_size * np.array([1.0, 1.05, 0.8])]
+    neck_cells = [cells[(0, nx, u, v)] for u in (1, 2) for v in (1, 2)]
+    _extrude(cage, neck_cells, np.r_[neck_path, head_path], scales, np.array([0.0, 0.0, -1.0]))
+
+
+def _biped_cage(rng: np.random.Generator) -> _Cage:
+    """An upright character, built in the torso frame of :func:`_creature_cage` (x = head end, z = back) and
+    then stood up: legs from the x = 0 face, arms from the flanks near the shoulders, neck and head from x = nx.
+    Same seam rules: root loops, inside lines, the back line and lines from each limb loop to it."""
+    cage = _Cage()
+    nx = int(rng.integers(4, 7))
+    size = np.array([rng.uniform(1.6, 2.3), rng.uniform(1.1, 1.5), rng.uniform(0.6, 0.9)])
+    ids, cells = _torso(cage, nx, size)
+    top = _NZ
+    cage.seam_path([ids[(i, 2, top)] for i in range(nx + 1)])
+    leg_len = rng.uniform(1.8, 2.6)
+    leg_thick = rng.uniform(1.0, 1.4)
+    for y in (0, _NY - 1):
+        segments = int(rng.integers(4, 7))
+        t = np.linspace(0, 1, segments + 1)[1:]
+        splay = (-1 if y == 0 else 1) * rng.uniform(0.0, 0.35)
+        knee = rng.uniform(0.0, 0.3)
+        path = np.stack([-leg_len * t, splay * t, -knee * np.sin(np.pi * t)], axis=1)
+        scales = leg_thick * (1 - 0.3 * t)
+        scales[-1] *= 1.25
+        _extrude(cage, [cells[(0, 0, y, 1)]], path, scales, np.array([0.0, 1.0 if y == 0 else -1.0, 0.0]))
+        corner = 1 if y == 0 else _NY - 1
+        cage.seam_path([ids[(0, corner, 2)], ids[(0, corner, top)], ids[(0, 2, top)]])
+    arm_len = rng.uniform(1.4, 2.2)
+    arm_thick = rng.uniform(0.8, 1.2)
+    droop = rng.uniform(0.3, 1.1)
+    for side in (0, _NY):
+        segments = int(rng.integers(4, 7))
+        t = np.linspace(0, 1, segments + 1)[1:]
+        sign = -1.0 if side == 0 else 1.0
+        direction = np.array([-np.sin(droop), sign * np.cos(droop), 0.0])
+        path = arm_len * t[:, None] * direction + np.outer(np.sin(np.pi * t), [0.0, 0.0, -0.15])
+        scales = arm_thick * (1 - 0.35 * t)
+        scales[-1] *= 1.2  # a hand
+        _extrude(cage, [cells[(1, side, nx - 2, 1)]], path, scales, np.array([-1.0, 0.0, 0.0]))
+        step = 1 if side == 0 else -1
+        line = [ids[(nx - 2, side, 2)], ids[(nx - 2, side, top)]]
+        line += [ids[(nx - 2, j, top)] for j in range(side + step, 2 + step, step)]
+        cage.seam_path(line)
+    _neck_and_head(cage, cells, nx, rng, angle=rng.uniform(-0.15, 0.15))
+    # Stand it up: torso x -> world z (up), torso z (back) -> world -x; a rotation, so orientation is kept.
+    cage.points = [np.array([-p[2], p[1], p[0]]) for p in cage.points]
+    return cage
+
+
 def _creature_cage(rng: np.random.Generator) -> _Cage:
     cage = _Cage()
     n_legs = int(rng.choice([4, 4, 6]))
@@ -151,21 +214,7 @@ def _creature_cage(rng: np.random.Generator) -> _Cage:
             flank = [ids[(x, j_side, k)] for k in range(top + 1)]
             flank += [ids[(x, j, top)] for j in range(j_side + step, 2 + step, step)]
             cage.seam_path(flank)
-    # Neck and head from the upper front: 2x2 cells of the x = nx face.
-    neck_seg = int(rng.integers(2, 5))
-    head_seg = 3
-    angle = rng.uniform(0.3, 1.0)
-    neck_len = rng.uniform(0.5, 1.4)
-    head_len = rng.uniform(0.7, 1.2)
-    direction = np.array([np.cos(angle), 0.0, np.sin(angle)])
-    t = np.linspace(0, 1, neck_seg + 1)[1:]
-    neck_path = neck_len * t[:, None] * direction
-    head_t = np.linspace(0, 1, head_seg + 1)[1:]
-    head_path = neck_path[-1] + head_len * head_t[:, None] * np.array([1.0, 0.0, 0.15])
-    head_size = rng.uniform(1.0, 1.6)
-    scales = np.r_[np.linspace(0.85, 0.6, neck_seg), head_size * np.array([1.0, 1.05, 0.8])]
-    neck_cells = [cells[(0, nx, u, v)] for u in (1, 2) for v in (1, 2)]
-    _extrude(cage, neck_cells, np.r_[neck_path, head_path], scales, np.array([0.0, 0.0, -1.0]))
+    _neck_and_head(cage, cells, nx, rng, angle=rng.uniform(0.3, 1.0))
     # Tail from the upper rear, or none.
     if rng.random() < 0.75:
         tail_seg = int(rng.integers(3, 6))
@@ -301,7 +350,8 @@ def demo_character(seed: int = 0) -> Mesh:
     """One demo creature: a closed genus-0 triangle mesh (about 5k-15k faces) with corner UVs whose
     ``uv_seams`` are the constructed seams; ``metadata["constructed_seams"]`` holds them ``(E,)`` bool."""
     rng = np.random.default_rng([20260, int(seed)])
-    cage = _creature_cage(rng)
+    kind = "biped" if rng.random() < 0.5 else "creature"
+    cage = _biped_cage(rng) if kind == "biped" else _creature_cage(rng)
     quad_ids = sorted(cage.quads)
     points = np.array(cage.points)
     quads = np.array([cage.quads[q] for q in quad_ids], dtype=np.int64)
@@ -324,12 +374,12 @@ def demo_character(seed: int = 0) -> Mesh:
     # Interleave the two halves of each quad so that neighbours in the face list are neighbours on the surface.
     order = np.arange(2 * len(q)).reshape(2, -1).T.reshape(-1)
     faces, diag = faces[order], diag[order]
-    mesh = Mesh(points, faces, diagonal_corners=diag, name=f"demo_creature_{seed}")
+    mesh = Mesh(points, faces, diagonal_corners=diag, name=f"demo_{kind}_{seed}")
     seam_edges = np.zeros(mesh.n_edges, dtype=bool)
     seam_edges[edge_ids(mesh, seams)] = True
     corner_uvs = _flatten_shells(mesh, seam_edges)
-    out = Mesh(points, faces, corner_uvs=corner_uvs, diagonal_corners=diag, name=f"demo_creature_{seed}",
-               metadata={"constructed_seams": seam_edges, "seed": int(seed)})
+    out = Mesh(points, faces, corner_uvs=corner_uvs, diagonal_corners=diag, name=f"demo_{kind}_{seed}",
+               metadata={"constructed_seams": seam_edges, "seed": int(seed), "kind": kind})
     return out
 
 

@@ -36,8 +36,9 @@ def test_demo_character_is_labelled_by_construction(seed):
     assert np.array_equal(m.uv_seams, constructed)
     assert not (constructed & m.diagonal_edges).any()
     n_shells, shell = shell_labels(m, constructed)
-    legs = n_shells - 2  # torso and neck+head, plus legs and maybe a tail
-    assert 5 <= n_shells <= 9 and legs in (3, 4, 5, 6, 7)
+    # Torso and neck+head, plus 4 limbs (biped), or 4 or 6 legs and maybe a tail (creature).
+    expected = {6} if m.metadata["kind"] == "biped" else {6, 7, 8, 9}
+    assert n_shells in expected
     # Every shell is a disc: after cutting, each has Euler characteristic 1.
     import igl
     _, cut_f, _ = igl.cut_mesh(m.vertices, m.faces, seams_to_cut_flags(m, constructed).astype(np.int64))
@@ -48,6 +49,11 @@ def test_demo_character_is_labelled_by_construction(seed):
     # UVs: in the unit square, no flipped or degenerate triangle.
     assert m.corner_uvs.min() >= 0 and m.corner_uvs.max() <= 1
     assert (_signed_areas(m.corner_uvs) > 0).all()
+
+
+def test_both_kinds_occur():
+    kinds = [demo_character(s).metadata["kind"] for s in range(8)]
+    assert {"biped", "creature"} <= set(kinds)
 
 
 def test_demo_family_is_seeded_and_varied():
