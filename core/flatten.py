@@ -17,6 +17,7 @@ import time
 import igl
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import spsolve
 
 from .cut import CutMesh
@@ -196,6 +197,49 @@ def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.nda
     return out
 
 
+def fill_holes(cut: CutMesh) -> CutMesh:
+    """The cut mesh with every boundary loop but the longest of each shell closed by a fan of faces around a new
+    vertex at the loop's centroid, so each shell becomes a disc for LSCM and Tutte (the classic way to flatten a
+    shell with holes without cutting it). Real vertices and faces keep their ids; the fans come after them."""
+    from .cut import CutMesh as _CutMesh
+
+    topo = cut.topology
+    bnd = np.flatnonzero(topo.boundary)
+    if not len(bnd):
+        return cut
+    inc = topo.incidence_ptr[bnd]
+    f, k = topo.incidence_face[inc], topo.incidence_corner[inc]
+    a, b = cut.faces[f, k], cut.faces[f, (k + 1) % 3]
+    n_v = len(cut.vertices)
+    g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n_v, n_v)).tocsr()
+    _, lab = connected_components(g, directed=False)
+    loop = lab[a]
+    loops, loop = np.unique(loop, return_inverse=True)
+    length = np.bincount(loop, weights=np.linalg.norm(cut.vertices[a] - cut.vertices[b], axis=1))
+    loop_shell = np.zeros(len(loops), dtype=np.int64)
+    loop_shell[loop] = cut.shell_of_vertex[a]
+    order = np.lexsort((-length, loop_shell))
+    first = np.r_[True, loop_shell[order][1:] != loop_shell[order][:-1]]
+    fill = np.ones(len(loops), dtype=bool)
+    fill[order[first]] = False
+    if not fill.any():
+        return cut
+    filled = np.flatnonzero(fill)
+    new_id = np.full(len(loops), -1, dtype=np.int64)
+    new_id[filled] = n_v + np.arange(len(filled))
+    cnt = np.bincount(loop, minlength=len(loops))
+    centre = np.stack([np.bincount(loop, weights=cut.vertices[a][:, j], minlength=len(loops)) for j in range(3)],
+                      1) / np.maximum(cnt, 1)[:, None]
+    sel = fill[loop]
+    fan = np.stack([b[sel], a[sel], new_id[loop[sel]]], 1)
+    verts = np.r_[cut.vertices, centre[filled]]
+    faces = np.r_[cut.faces, fan]
+    return _CutMesh(vertices=verts, faces=faces, source_vertex=np.r_[cut.source_vertex, np.full(len(filled), -1)],
+                    shell_of_face=np.r_[cut.shell_of_face, loop_shell[loop[sel]]],
+                    shell_of_vertex=np.r_[cut.shell_of_vertex, loop_shell[filled]], n_shells=cut.n_shells,
+                    edge_to_source=np.zeros(0, dtype=np.int64))
+
+
 def symmetric_dirichlet(cut: CutMesh, uv: np.ndarray, fids: np.ndarray) -> float:
     """Area-weighted mean symmetric Dirichlet energy of faces ``fids`` (inf when a face is degenerate in UV)."""
     area, a_signed, s1, s2 = jacobian_terms(cut.vertices[cut.faces[fids]], uv[cut.faces[fids]])
@@ -207,6 +251,8 @@ def symmetric_dirichlet(cut: CutMesh, uv: np.ndarray, fids: np.ndarray) -> float
 
 
 def _flipped_shells(cut: CutMesh, uv: np.ndarray, bad_faces: np.ndarray) -> np.ndarray:
+    if len(bad_faces) < len(cut.faces):
+        bad_faces = np.r_[bad_faces, np.ones(len(cut.faces) - len(bad_faces), dtype=bool)]
     a = signed_areas(uv, cut.faces)
     bad = (~np.isfinite(a)) | ((a <= 0) & ~bad_faces) | ~np.isfinite(uv[cut.faces]).all(axis=(1, 2))
     return np.bincount(cut.shell_of_face, weights=bad, minlength=cut.n_shells) > 0
@@ -231,28 +277,31 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
     method = np.full(n, METHOD_LSCM, dtype=np.int64)
     needs_disc = np.zeros(n, dtype=bool)
     lscm_shells = np.flatnonzero(~has_degen)
-    uv = lscm(cut, lscm_shells)
-    uv = normalize_shells(cut, uv)
-    bad = _flipped_shells(cut, uv, degen)
+    # Shells with holes are flattened as discs: each hole closed by a fan that is dropped afterwards.
+    work = fill_holes(cut)
+    n_real = len(cut.vertices)
+    uv = lscm(work, lscm_shells)
+    uv = normalize_shells(work, uv)
+    bad = _flipped_shells(work, uv, degen)
     bad |= has_degen
-    loops = cut.shell_stats["boundary_loops"]
+    loops = work.shell_stats["boundary_loops"]
     for s in np.flatnonzero(bad & ~has_degen).tolist():
         # A few folded faces (LSCM's free boundary can fold a sharp corner): untangle them locally first.
         for rings in (2, 5):
-            fixed = repair_flips(cut, uv, s, rings)
+            fixed = repair_flips(work, uv, s, rings)
             if fixed is not None:
                 uv = fixed
                 bad[s] = False
                 break
     for s in np.flatnonzero(bad).tolist():
-        t = tutte(cut, s) if loops[s] == 1 else None
+        t = tutte(work, s) if loops[s] == 1 else None
         if t is None:
             needs_disc[s] = True
             continue
-        verts, _, _ = _sub(cut, np.array([s]))
+        verts, _, _ = _sub(work, np.array([s]))
         uv[verts] = t
         method[s] = METHOD_TUTTE
-    uv = normalize_shells(cut, uv, np.flatnonzero(bad))
+    uv = normalize_shells(cut, uv[:n_real])
     start = FlattenResult(uv=uv, method=method, needs_disc=needs_disc, slim_iterations=0,
                           seconds={"lscm": time.perf_counter() - t0, "slim": 0.0})
     if quality == "final" and not needs_disc.any():

@@ -61,6 +61,43 @@ def rotate_shells(uv: np.ndarray, shell_of_vertex: np.ndarray, n_shells: int) ->
     return out
 
 
+def shelf_pack(uv: np.ndarray, faces: np.ndarray, shell_of_face: np.ndarray, shell_of_vertex: np.ndarray,
+               n_shells: int, options: PackOptions = PackOptions()) -> tuple[np.ndarray, float]:
+    """A fast shelf packer (for live previews): shells sorted by height, placed left to right in rows of a width
+    chosen so the result is about square, then scaled isotropically into the unit square. Translations only
+    (after the optional minimum-area rotation), so shapes, orientation and texel density are kept exactly.
+    Returns ``(corner_uvs (F,3,2), utilization)``."""
+    if options.rotate:
+        uv = rotate_shells(uv, shell_of_vertex, n_shells)
+    lo = np.full((n_shells, 2), np.inf)
+    hi = np.full((n_shells, 2), -np.inf)
+    np.minimum.at(lo, shell_of_vertex, uv)
+    np.maximum.at(hi, shell_of_vertex, uv)
+    size = hi - lo
+    total = float(np.prod(size, axis=1).sum())
+    gap_frac = options.padding / max(options.resolution, 1)
+    gap = gap_frac * np.sqrt(max(total, 1e-300)) * 1.2
+    width = max(float(size[:, 0].max()), np.sqrt(max(total, 1e-300)) * 1.15)
+    order = np.argsort(-size[:, 1], kind="stable")
+    origin = np.zeros((n_shells, 2))
+    x = y = row_h = 0.0
+    for s in order.tolist():
+        w, h = size[s]
+        if x > 0 and x + w > width:
+            y += row_h + gap
+            x = row_h = 0.0
+        origin[s] = (x + gap, y + gap)
+        x += w + gap
+        row_h = max(row_h, h)
+    placed = uv - lo[shell_of_vertex] + origin[shell_of_vertex]
+    ext = float(max(placed.max(0).max() + gap, 1e-300))
+    placed /= ext
+    corner = placed[faces]
+    a = corner[:, 1] - corner[:, 0]
+    b = corner[:, 2] - corner[:, 0]
+    return corner, float(np.abs(0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])).sum())
+
+
 def _spread(uv: np.ndarray, shell_of_vertex: np.ndarray, n_shells: int) -> np.ndarray:
     """Lay shells out on a grid of disjoint cells (xatlas merges charts whose UVs overlap)."""
     lo = np.full((n_shells, 2), np.inf)

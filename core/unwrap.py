@@ -17,7 +17,7 @@ from .distortion import FIGURES, distortion_report, face_distortion, seam_length
 from .errors import GraphSeamError, MeshError
 from .flatten import METHOD_NAMES, flatten, refine
 from .mesh import Mesh, check_edge_array
-from .pack import PackOptions, pack
+from .pack import PackOptions, pack, shelf_pack
 
 UNWRAP_SCHEMA_VERSION = 1
 REPORT_KEYS = ("shells", "flips", "seam_length", "area_distortion", "log_area_distortion", "angle_distortion",
@@ -38,6 +38,8 @@ class UnwrapOptions:
         slim_iterations, slim_tolerance: SLIM stops after this many iterations or when the symmetric Dirichlet
             energy falls by less than ``slim_tolerance`` (relative) in one iteration.
         rotate: turn shells to their minimum-area bounding box before packing (rotations only, never mirrors).
+        packer: ``"xatlas"`` (tight), ``"shelf"`` (fast, for live previews) or ``"auto"`` (shelf for
+            ``preview``, xatlas for ``final``).
     """
 
     quality: str = "final"
@@ -48,6 +50,7 @@ class UnwrapOptions:
     slim_iterations: int = 12
     slim_tolerance: float = 1e-3
     rotate: bool = True
+    packer: str = "auto"
 
     def __post_init__(self):
         if self.quality not in ("preview", "final"):
@@ -56,6 +59,8 @@ class UnwrapOptions:
             raise GraphSeamError(f"texel_density must be 'uniform', got {self.texel_density!r}")
         if self.padding < 0 or self.resolution < 16:
             raise GraphSeamError("padding must be >= 0 and resolution >= 16")
+        if self.packer not in ("auto", "xatlas", "shelf"):
+            raise GraphSeamError(f"packer must be 'auto', 'xatlas' or 'shelf', got {self.packer!r}")
         if self.slim_iterations < 0:
             raise GraphSeamError("slim_iterations must be >= 0")
 
@@ -141,8 +146,11 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
     t = time.perf_counter()
     utilization = None
     if options.pack:
-        corner_uvs, utilization = pack(fr.uv, cut.faces, cut.shell_of_face, cut.shell_of_vertex, cut.n_shells,
-                                       PackOptions(options.padding, options.resolution, options.rotate))
+        packer = options.packer if options.packer != "auto" else ("shelf" if options.quality == "preview"
+                                                                   else "xatlas")
+        corner_uvs, utilization = (shelf_pack if packer == "shelf" else pack)(
+            fr.uv, cut.faces, cut.shell_of_face, cut.shell_of_vertex, cut.n_shells,
+            PackOptions(options.padding, options.resolution, options.rotate))
     else:
         corner_uvs = fr.uv[cut.faces]
     seconds["pack"] = time.perf_counter() - t

@@ -63,3 +63,21 @@ def test_rotate_shells_is_a_rotation():
         assert np.sign(t(a)) == np.sign(t(b))
         ext = b.max(0) - b.min(0)
         assert ext[1] >= ext[0]
+
+
+def test_shelf_pack_keeps_shapes_and_separates_shells():
+    from core.pack import shelf_pack
+    cube = uv_cube(3)
+    cut = cut_mesh(cube, cube.uv_seams)
+    fr = flatten(cut, "preview")
+    corner, util = shelf_pack(fr.uv, cut.faces, cut.shell_of_face, cut.shell_of_vertex, cut.n_shells)
+    assert corner.min() >= 0 and corner.max() <= 1 and (_area(corner) > 0).all()
+    ratios = _area(corner) / cube.face_areas
+    assert np.ptp(ratios) < 1e-9 * ratios.mean()
+    boxes = [(corner[cut.shell_of_face == s].reshape(-1, 2).min(0), corner[cut.shell_of_face == s].reshape(-1, 2).max(0))
+             for s in range(6)]
+    for i in range(6):
+        for j in range(i + 1, 6):
+            (lo1, hi1), (lo2, hi2) = boxes[i], boxes[j]
+            assert (hi1 < lo2).any() or (hi2 < lo1).any()
+    assert util > 0.3
