@@ -154,6 +154,23 @@ class _Collapser:
         self.heap: list = []
         self.min_cos = float(np.cos(options.max_normal_turn))
 
+    def face_floor(self, mesh: Mesh) -> int:
+        """A lower bound on the faces any seam-keeping decimation can reach: locked vertices never go, a seam or
+        boundary loop without locked vertices keeps three, and ``F = 2V - 2*chi - B`` (``B`` cannot grow)."""
+        topo = mesh.topology
+        feature = topo.edges[mesh.uv_seams | topo.boundary]
+        n_v = mesh.n_vertices
+        graph = coo_matrix((np.ones(len(feature)), (feature[:, 0], feature[:, 1])), shape=(n_v, n_v))
+        _, comp = connected_components(graph, directed=False)
+        on_feature = np.zeros(n_v, dtype=bool)
+        on_feature[feature.reshape(-1)] = True
+        comps = np.unique(comp[on_feature])
+        with_lock = np.unique(comp[on_feature & self.locked])
+        free_loops = len(np.setdiff1d(comps, with_lock))
+        v_min = int(self.locked.sum()) + 3 * free_loops
+        chi = n_v - mesh.n_edges + mesh.n_faces
+        return max(1, 2 * v_min - 2 * chi - int(topo.boundary.sum()))
+
     # -- candidates ---------------------------------------------------------------------------------------------
     def movable_along(self, u: int, v: int) -> bool:
         if self.locked[u]:
@@ -305,6 +322,10 @@ def decimate(mesh: Mesh, target_faces: int, seed: int = 0, options: DecimateOpti
         raise GraphSeamError(f"{mesh.name}: target {target_faces} faces is too small (at least 4)")
     seams = mesh.uv_seams
     state = _Collapser(mesh, seams, options, np.random.default_rng(int(seed)))
+    floor = state.face_floor(mesh)
+    if target_faces < floor:
+        raise GraphSeamError(f"{mesh.name}: target {target_faces} faces is below what the seams need (at least "
+                             f"{floor} faces keep every seam junction, endpoint and loop)")
     state.push_all(mesh.edges, seams, mesh.topology.boundary)
     start = mesh.n_faces
     step = max(1, (start - target_faces) // 100)

@@ -96,6 +96,14 @@ def test_makehuman_body_to_10000(mh_body):
     assert d.topology.boundary.sum() == 0 and d.topology.nonmanifold.sum() == 0
 
 
+def test_high_resolution_proxy_to_10000():
+    m = load_mesh(require_data("makehuman", "proxymeshes", "female_generic.obj"))
+    d = decimate(m, 10000, seed=5)
+    assert 9999 <= d.n_faces <= 10000
+    assert seam_preservation_problems(m, d) == []
+    assert shell_labels(d, d.uv_seams)[0] == 9
+
+
 def test_low_poly_proxy_with_boundary():
     m = load_mesh(require_data("makehuman", "proxymeshes", "female1605.obj"))
     d = decimate(m, 2000, seed=2)
@@ -111,8 +119,10 @@ def test_bad_input():
         decimate(m.without_uvs(), 1000)
     with pytest.raises(GraphSeamError, match="above the input"):
         decimate(m, m.n_faces + 1)
+    with pytest.raises(GraphSeamError, match="below what the seams need"):
+        decimate(m, 20)  # refused up front: fewer faces than the locked seam vertices need
     with pytest.raises(GraphSeamError, match="seams need about"):
-        decimate(m, 50)
+        decimate(m, 30)  # above the bound, but the collapses run out first (at about 60 faces)
 
 
 def test_cli_decimate(tmp_path, capsys):
