@@ -354,3 +354,19 @@ def test_round_trip_keeps_random_seams(tmp_path_factory, bits, binary):
     assert back.faces.tolist() == mesh.faces.tolist()
     assert back.uv_seams.tolist() == mesh.uv_seams.tolist()
     assert shell_labels(back, back.uv_seams)[0] == shell_labels(mesh, mesh.uv_seams)[0]
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("original,group,converted", GODOT, ids=[c for _, _, c in GODOT])
+def test_godot_originals_match_provenance_rows(original, group, converted):
+    from tests.provenance import expected_counts, provenance_rows
+
+    folder = require_data("godot_demo_projects")
+    rows = {p.name: row for p, _, row in provenance_rows(folder.parent) if p.parent == folder}
+    expected = expected_counts(rows[converted])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MeshRepairWarning)
+        info = mesh_info(load_mesh(folder / original, group=group))
+    assert {k: info[k] for k in ("seam_edges", "boundary_edges", "shells", "nonmanifold_edges", "components")} == \
+        {k: expected[k] for k in ("seam_edges", "boundary_edges", "shells", "nonmanifold_edges", "components")}
+    assert info["edges"] == expected["polygon_edges"]
