@@ -21,7 +21,6 @@ from core.errors import GraphSeamError
 from core.mesh import Mesh
 
 from . import pipeline
-from .pipeline import SeamSettings
 from .workers import Job, JobRunner
 
 DEBOUNCE_MS = 60
@@ -63,7 +62,7 @@ class Document(QtCore.QObject):
         self.mesh_path: Path | None = None
         self.labels: np.ndarray | None = None
         self.probabilities: np.ndarray | None = None
-        self.settings = SeamSettings()
+        self.settings = pipeline.SeamSettings()
         self.seam_source = "prediction"
         self.seams: np.ndarray | None = None
         self.shell_count = 0

@@ -198,8 +198,8 @@ class MainWindow(QtWidgets.QMainWindow):
             self.save_screenshot(path)
 
     def save_screenshot(self, path: str | Path) -> bool:
-        self.view3d.plotter.render()
-        self.uv_view.plotter.render()
+        self.view3d.render_now()
+        self.uv_view.render_now()
         QtWidgets.QApplication.processEvents()
         return self.grab().save(str(path))
 

@@ -44,6 +44,11 @@ class UVView(QtWidgets.QWidget):
         self.picker.PickFromListOn()
         self._press_pos = None
         self.plotter.interactor.installEventFilter(self)
+        self._render_timer = QtCore.QTimer(self)
+        self._render_timer.setSingleShot(True)
+        self._render_timer.setInterval(0)
+        self._render_timer.timeout.connect(self.render_now)
+        self.renders = 0
         document.mesh_changed.connect(self.on_mesh)
         document.unwrap_changed.connect(self.on_unwrap)
         document.selection_changed.connect(lambda _s: self.on_selection())
@@ -57,7 +62,7 @@ class UVView(QtWidgets.QWidget):
         square = pv.PolyData(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]]),
                              lines=np.array([5, 0, 1, 2, 3, 0]))
         self.plotter.add_mesh(square, color="#6b6f76", line_width=1, name="unit-square", pickable=False)
-        self.plotter.render()
+        self.request_render()
 
     def on_unwrap(self) -> None:
         result = self.doc.unwrap_result
@@ -83,7 +88,7 @@ class UVView(QtWidgets.QWidget):
         self.on_selection(render=False)
         if first:
             self.reset_view()
-        self.plotter.render()
+        self.request_render()
 
     def on_selection(self, render: bool = True) -> None:
         result = self.doc.unwrap_result
@@ -100,12 +105,21 @@ class UVView(QtWidgets.QWidget):
             self.plotter.add_mesh(outline, color=HIGHLIGHT_RGB / 255.0, line_width=3, name="selection",
                                   reset_camera=False, pickable=False)
         if render:
-            self.plotter.render()
+            self.request_render()
+
+    def request_render(self) -> None:
+        """Render once when control returns to the event loop (many changes in a row cost one render)."""
+        self._render_timer.start()
+
+    def render_now(self) -> None:
+        self._render_timer.stop()
+        self.plotter.render()
+        self.renders += 1
 
     def reset_view(self) -> None:
         self.plotter.view_xy()
         self.plotter.reset_camera()
-        self.plotter.render()
+        self.request_render()
 
     def pick_face(self, x: float, y: float) -> int:
         if self.actor is None:

@@ -53,6 +53,11 @@ class MeshView(QtWidgets.QWidget):
         self.picker.SetTolerance(0.004)
         self.picker.PickFromListOn()
         self.plotter.interactor.installEventFilter(self)
+        self._render_timer = QtCore.QTimer(self)
+        self._render_timer.setSingleShot(True)
+        self._render_timer.setInterval(0)
+        self._render_timer.timeout.connect(self.render_now)
+        self.renders = 0
         document.mesh_changed.connect(self.on_mesh)
         document.probabilities_changed.connect(self.on_probabilities)
         document.seams_changed.connect(self.on_seams)
@@ -98,7 +103,7 @@ class MeshView(QtWidgets.QWidget):
         self.edges_poly.cell_data["seam probability"][:] = values
         self.edges_poly.Modified()
         self.edges_actor.SetVisibility(probs is not None)
-        self.plotter.render()
+        self.request_render()
 
     def on_seams(self) -> None:
         if self.seams_poly is None or self.doc.seams is None:
@@ -115,12 +120,21 @@ class MeshView(QtWidgets.QWidget):
         self.surface.cell_data["rgb"][:] = face_colors(doc.mesh.n_faces, doc.shell_of_face, doc.selected_shell,
                                                        doc.show_shells)
         self.surface.Modified()
+        self.request_render()
+
+    def request_render(self) -> None:
+        """Render once when control returns to the event loop (many changes in a row cost one render)."""
+        self._render_timer.start()
+
+    def render_now(self) -> None:
+        self._render_timer.stop()
         self.plotter.render()
+        self.renders += 1
 
     def reset_view(self) -> None:
         self.plotter.view_isometric()
         self.plotter.reset_camera()
-        self.plotter.render()
+        self.request_render()
 
     # --- picking -----------------------------------------------------------------------------------------------
 
@@ -181,7 +195,7 @@ class MeshView(QtWidgets.QWidget):
         self.marker_actor = self.plotter.add_mesh(pv.PolyData(point[None]), color=PATH_COLOR, point_size=14,
                                                   render_points_as_spheres=True, name="path-start",
                                                   reset_camera=False, pickable=False)
-        self.plotter.render()
+        self.request_render()
 
     def brush_at(self, x: float, y: float) -> None:
         vertex = self.pick_vertex(x, y)
@@ -223,7 +237,7 @@ class MeshView(QtWidgets.QWidget):
     def clear_path(self) -> None:
         self._path_start = -1
         self.plotter.remove_actor("path-start")
-        self.plotter.render()
+        self.request_render()
 
     def close(self) -> bool:
         self.plotter.close()

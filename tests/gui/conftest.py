@@ -38,36 +38,52 @@ def app_home(tmp_path, monkeypatch):
     return tmp_path / "home"
 
 
-@pytest.fixture(scope="module")
-def shared_window(qapp, tiny_model_dir, tmp_path_factory):
-    """One main window per test module (a window costs seconds to build on 2 shared cores)."""
-    from graphseam_gui.app import build_window
+@pytest.fixture(scope="session")
+def tiny_settings(tiny_model_dir):
+    """Settings whose threshold lets about 5% of the demo's edges through the (uncalibrated) tiny model."""
+    from core.checkpoint import load_model
+    from core.predict import predict
+    from graphseam_gui import pipeline
 
-    w = build_window(model_dir=str(tiny_model_dir), interactive=False,
-                     style_root=tmp_path_factory.mktemp("style"), offer_recovery=False)
+    probabilities = predict(pipeline.demo_mesh(0), load_model(tiny_model_dir))
+    return pipeline.SeamSettings(threshold=round(float(np.quantile(probabilities, 0.95)), 3))
+
+
+@pytest.fixture(scope="module")
+def shared_window(qapp, tiny_model_dir, tiny_settings, tmp_path_factory):
+    """One main window per test module (a window costs seconds to build on 2 shared cores)."""
+    from graphseam_gui.main_window import MainWindow
+
+    w = MainWindow(interactive=False, style_root=tmp_path_factory.mktemp("style"))
+    w.doc.settings = tiny_settings
+    assert w.doc.open_model(tiny_model_dir)
+    w.show()
+    w.open_demo()
     assert w.doc.wait_idle(60000)
     yield w
     w.close()
 
 
 @pytest.fixture
-def window(shared_window, tiny_model_dir):
+def window(shared_window, tiny_model_dir, tiny_settings):
     """The main window on the demo with the tiny model, default settings, no edits, prediction shown."""
-    from graphseam_gui.pipeline import SeamSettings
-
     w = shared_window
     w.interactive = False
     w.errors.clear()
     doc = w.doc
     if doc.model_dir != tiny_model_dir:
         doc.open_model(tiny_model_dir)
-    if w.mesh_key != "demo:0" or doc.undo_stack.count():
+    if w.mesh_key != "demo:0":
         w.open_demo()
+    elif doc.undo_stack.count():  # same mesh and model: drop the edits, keep the prediction
+        doc.undo_stack.clear()
+        doc.labels = doc.mesh.uv_seams.copy()
+        doc.labels_changed.emit()
     doc.set_tool("view")
     doc.set_show_shells(False)
     doc.select_shell(-1)
-    if doc.settings != SeamSettings():
-        doc.settings = SeamSettings()
+    if doc.settings != tiny_settings:
+        doc.settings = tiny_settings
         doc.settings_changed.emit()
     doc.set_seam_source("prediction")
     doc.request_update(immediate=True)

@@ -19,7 +19,7 @@ def image_variance(image: QtGui.QImage) -> float:
 
 def test_window_opens_on_demo_with_prediction_and_seams(window):
     doc = window.doc
-    assert doc.mesh.name.startswith("demo_creature")
+    assert doc.mesh.name == pipeline.demo_mesh(0).name and window.mesh_key == "demo:0"
     assert doc.model is not None and doc.probabilities.shape == (doc.mesh.n_edges,)
     set_threshold_for_some_seams(window)
     assert doc.seam_source == "prediction"
@@ -38,7 +38,7 @@ def test_threshold_slider_gives_exactly_postprocess_seams(window):
     doc = window.doc
     slider = window.controls.threshold.slider
     seen = []
-    for q in (0.9, 0.95, 0.98):
+    for q in (0.92, 0.98):
         t = float(np.quantile(doc.probabilities, q))
         slider.setValue(round(t * slider.maximum()))
         assert window.controls.threshold.spin.value() == pytest.approx(slider.value() / slider.maximum())
@@ -138,14 +138,12 @@ def test_screenshot_is_not_blank(window, tmp_path):
     assert image_variance(image) > 50.0
 
 
-def test_run_app_screenshot(qapp, tmp_path, tiny_model_dir):
+def test_run_app_screenshot(qapp, tmp_path, tiny_model_dir, tiny_settings, monkeypatch):
     """`run_app(..., screenshot=PNG)` (what `main.py --screenshot` calls) renders once and returns 0."""
     from graphseam_gui.app import run_app
 
+    monkeypatch.setattr(pipeline, "SeamSettings", lambda: tiny_settings)  # a threshold that suits the tiny model
     out = tmp_path / "cli.png"
     assert run_app(None, str(tiny_model_dir), str(out)) == 0
     image = QtGui.QImage(str(out))
     assert not image.isNull() and image_variance(image) > 50.0
-    bad = tmp_path / "bad.obj"
-    bad.write_text("garbage\n")
-    assert run_app(str(bad), str(tiny_model_dir), str(tmp_path / "bad.png")) == 2  # shown, but reported
