@@ -19,6 +19,7 @@ different tessellation.
 from __future__ import annotations
 
 import heapq
+from math import sqrt
 from dataclasses import dataclass
 
 import numpy as np
@@ -150,6 +151,13 @@ class _Collapser:
             self.split[v] = bool((d > UV_TOLERANCE).all())
         self.quadric = _plane_quadrics(self.pos, self.faces, seams | topo.boundary, topo.edges, topo.edge_faces,
                                        options.feature_weight)
+        # The collapse loop works on plain lists (much faster than numpy for one fan at a time).
+        self.flist = self.faces.tolist()
+        self.wlist = self.wedge.tolist()
+        self.plist = [tuple(p) for p in self.pos.tolist()]
+        self.uvlist = [tuple(t) for t in self.wedge_uv.tolist()]
+        self.split = self.split.tolist()
+        self.locked_list = self.locked.tolist()
         self.version = np.zeros(n_v, dtype=np.int64)
         self.heap: list = []
         self.min_cos = float(np.cos(options.max_normal_turn))
@@ -173,7 +181,7 @@ class _Collapser:
 
     # -- candidates ---------------------------------------------------------------------------------------------
     def movable_along(self, u: int, v: int) -> bool:
-        if self.locked[u]:
+        if self.locked_list[u]:
             return False
         if self.seam_nb[u]:
             return v in self.seam_nb[u]
@@ -214,18 +222,20 @@ class _Collapser:
 
     def neighbours(self, u: int) -> set[int]:
         out = set()
+        faces = self.flist
         for f in self.vf[u]:
-            out.update(self.faces[f].tolist())
+            out.update(faces[f])
         out.discard(u)
         return out
 
     # -- one collapse -------------------------------------------------------------------------------------------
     def try_collapse(self, u: int, v: int) -> bool:
-        shared = self.vf[u] & self.vf[v]
+        faces, wedge, vf = self.flist, self.wlist, self.vf
+        shared = vf[u] & vf[v]
         if len(shared) not in (1, 2):
             return False
         nu, nv = self.neighbours(u), self.neighbours(v)
-        opposite = {x for f in shared for x in self.faces[f].tolist()} - {u, v}
+        opposite = {x for f in shared for x in faces[f]} - {u, v}
         if (nu & nv) != opposite:
             return False
         chain = self.seam_nb[u] or self.bnd_nb[u]
@@ -236,44 +246,56 @@ class _Collapser:
                 return False
             if self.seam_nb[u] and not (self.split[v] or self.split[w_end]):
                 return False
-        survivors = list(self.vf[u] - shared)
+        survivors = list(vf[u] - shared)
         if not survivors:
             return False
         remap = {}
         for g in shared:
-            tri = self.faces[g]
-            remap[int(self.wedge[g][tri == u][0])] = int(self.wedge[g][tri == v][0])
-        tris = self.faces[survivors]
-        corner = tris == u
-        wedges = self.wedge[survivors]
-        old_w = wedges[corner]
-        if any(int(w) not in remap for w in old_w):
-            return False
-        new_tris = np.where(corner, v, tris)
-        p_old, p_new = self.pos[tris], self.pos[new_tris]
-        n_old, n_new = _normals(p_old), _normals(p_new)
-        len_old, len_new = np.linalg.norm(n_old, axis=1), np.linalg.norm(n_new, axis=1)
-        if (len_new <= 1e-12 * max(len_old.max(), 1e-300)).any():
-            return False
-        if (np.einsum("ij,ij->i", n_old, n_new) < self.min_cos * len_old * len_new).any():
-            return False
-        new_wedges = wedges.copy()
-        new_wedges[corner] = [remap[int(w)] for w in old_w]
-        uv_old, uv_new = self.wedge_uv[wedges], self.wedge_uv[new_wedges]
-        a_old = _uv_area(uv_old)
-        a_new = _uv_area(uv_new)
-        if (np.sign(a_old) != np.sign(a_new)).any() or (np.abs(a_new) <= 1e-14).any():
+            tri = faces[g]
+            remap[wedge[g][tri.index(u)]] = wedge[g][tri.index(v)]
+        pos, uv = self.plist, self.uvlist
+        pv = pos[v]
+        min_cos = self.min_cos
+        updates = []
+        l_min_new, l_max_old = float("inf"), 1e-300
+        for f in survivors:
+            tri = faces[f]
+            k = tri.index(u)
+            w_new = remap.get(wedge[f][k])
+            if w_new is None:
+                return False
+            a, b, c = pos[tri[0]], pos[tri[1]], pos[tri[2]]
+            n_old = _cross3(a, b, c)
+            p = [a, b, c]
+            p[k] = pv
+            n_new = _cross3(*p)
+            l_old = sqrt(n_old[0] ** 2 + n_old[1] ** 2 + n_old[2] ** 2)
+            l_new = sqrt(n_new[0] ** 2 + n_new[1] ** 2 + n_new[2] ** 2)
+            l_min_new = min(l_min_new, l_new)
+            l_max_old = max(l_max_old, l_old)
+            if n_old[0] * n_new[0] + n_old[1] * n_new[1] + n_old[2] * n_new[2] < min_cos * l_old * l_new:
+                return False
+            ws = wedge[f]
+            t = [uv[ws[0]], uv[ws[1]], uv[ws[2]]]
+            a_old = _area2(*t)
+            t[k] = uv[w_new]
+            a_new = _area2(*t)
+            if (a_old > 0) != (a_new > 0) or (a_old < 0) != (a_new < 0) or abs(a_new) <= 1e-14:
+                return False
+            updates.append((f, k, w_new))
+        if l_min_new <= 1e-12 * l_max_old:
             return False
         # Apply.
         for g in shared:
             self.alive[g] = False
-            for x in self.faces[g].tolist():
-                self.vf[x].discard(g)
+            for x in faces[g]:
+                vf[x].discard(g)
         self.n_alive -= len(shared)
-        self.faces[survivors] = new_tris
-        self.wedge[survivors] = new_wedges
-        self.vf[v].update(survivors)
-        self.vf[u] = set()
+        for f, k, w_new in updates:
+            faces[f][k] = v
+            wedge[f][k] = w_new
+        vf[v].update(survivors)
+        vf[u] = set()
         for nb in (self.seam_nb, self.bnd_nb):
             if v in nb[u]:
                 nb[v].discard(u)
@@ -289,15 +311,16 @@ class _Collapser:
         return True
 
 
-def _normals(p: np.ndarray) -> np.ndarray:
-    a, b = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+def _cross3(a, b, c):
+    """Normal (unnormalized) of triangle ``a, b, c`` (3-tuples)."""
+    x1, y1, z1 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    x2, y2, z2 = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    return (y1 * z2 - z1 * y2, z1 * x2 - x1 * z2, x1 * y2 - y1 * x2)
 
 
-def _uv_area(tri: np.ndarray) -> np.ndarray:
-    d1, d2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    return d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+def _area2(a, b, c):
+    """Twice the signed area of the UV triangle ``a, b, c``."""
+    return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
 
 
 def decimate(mesh: Mesh, target_faces: int, seed: int = 0, options: DecimateOptions = DecimateOptions(),
@@ -345,8 +368,8 @@ def decimate(mesh: Mesh, target_faces: int, seed: int = 0, options: DecimateOpti
         raise GraphSeamError(f"{mesh.name}: cannot reach {target_faces} faces while keeping every seam chain and "
                              f"shell; the seams need about {state.n_alive} faces (stopped there)")
     report(progress, "decimate", start - target_faces, start - target_faces)
-    faces = state.faces[state.alive]
-    wedges = state.wedge[state.alive]
+    faces = np.array(state.flist, dtype=np.int64)[state.alive]
+    wedges = np.array(state.wlist, dtype=np.int64)[state.alive]
     used, new_faces = np.unique(faces, return_inverse=True)
     return Mesh(vertices=mesh.vertices[used], faces=new_faces.reshape(-1, 3), corner_uvs=state.wedge_uv[wedges],
                 name=mesh.name, metadata={"source_vertex_ids": used, "decimated_from": mesh.n_faces,
