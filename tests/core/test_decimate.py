@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from core.cli import main as cli_main
 from core.decimate import corner_wedges, decimate, seam_preservation_problems
@@ -136,3 +138,15 @@ def test_cli_decimate(tmp_path, capsys):
     capsys.readouterr()
     assert cli_main(["--quiet", "decimate", str(src), "--faces", "999999", "--out", str(out)]) == 2
     assert "above the input" in capsys.readouterr().err
+
+
+@settings(max_examples=4, deadline=None)
+@given(creature=st.integers(0, 60), keep=st.floats(0.15, 0.9), seed=st.integers(0, 1000))
+def test_property_any_demo_any_target(creature, keep, seed):
+    m = demo_character(creature)
+    target = int(m.n_faces * keep)
+    d = decimate(m, target, seed=seed)
+    assert target - 1 <= d.n_faces <= target
+    assert seam_preservation_problems(m, d) == []
+    assert uv_flips(d) == 0
+    assert d.n_vertices - d.n_edges + d.n_faces == 2 and d.topology.nonmanifold.sum() == 0
