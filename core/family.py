@@ -53,7 +53,8 @@ class FamilySampling:
         muscle, weight, proportions, gender: ranges of those sliders.
         local_count: local modifiers applied per body, picked at random.
         local_strength: their signed weights are uniform in ``[-local_strength, local_strength]``.
-        height_range: accepted body heights (Y extent, MakeHuman units = decimetres); bodies outside are redrawn.
+        height_range: accepted body heights (Y extent, MakeHuman units = decimetres); bodies outside are redrawn
+            (checked for the ``body`` group only).
         local_groups: modifier groups the local modifiers come from (skipped: expressions, asymmetry, genitals).
     """
 
@@ -235,6 +236,8 @@ class BodyFamily:
         self._to_body = np.full(int(src.max()) + 1, -1, dtype=np.int64)
         self._to_body[src] = np.arange(len(src))
         self.locals = local_modifiers(self.targets_dir, sampling.local_groups)
+        # Heights are those of the whole skin; other groups (helpers, garments) are not checked.
+        self.check_height = group == "body"
 
     def _offset(self, rel: str) -> tuple[np.ndarray, np.ndarray]:
         rows, offsets = load_target(self.targets_dir / rel)
@@ -278,7 +281,7 @@ class BodyFamily:
             if not np.isfinite(verts).all():
                 raise FamilyError(f"{self.targets_dir}: body {index} has non-finite positions (bad target data)")
             height = float(np.ptp(verts[:, 1]))
-            if lo <= height <= hi:
+            if lo <= height <= hi or not self.check_height:
                 params = {"index": int(index), "seed": int(seed), "attempt": attempt, "height": height, **params}
                 mesh = self.base.with_vertices(verts, name=f"mh_body_{index:03d}")
                 mesh.metadata["family"] = params
