@@ -100,10 +100,9 @@ def _face_normals(mesh: Mesh) -> np.ndarray:
 
 @register_vertex_feature("normal", 3)
 def vertex_normals(mesh: Mesh) -> np.ndarray:
-    fn = _face_normals(mesh)
-    n = np.zeros((mesh.n_vertices, 3))
-    for k in range(3):
-        np.add.at(n, mesh.faces[:, k], fn)
+    fn = np.repeat(_face_normals(mesh), 3, axis=0)
+    corners = mesh.faces.reshape(-1)
+    n = np.stack([np.bincount(corners, weights=fn[:, c], minlength=mesh.n_vertices) for c in range(3)], axis=1)
     length = np.linalg.norm(n, axis=1, keepdims=True)
     return n / np.where(length > 0, length, 1.0)
 

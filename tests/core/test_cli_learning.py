@@ -94,3 +94,20 @@ def test_bad_paths_and_models(tmp_path, data, capsys):
     assert main(["predict", str(data / "cube0.obj"), "--model", str(tmp_path / "nomodel"),
                  "--out", str(tmp_path / "p.npz")]) == 2
     assert "model folder not found" in capsys.readouterr().err
+
+
+def test_flags_build_the_train_config():
+    from core.cli import build_parser
+    from core.cli.train import build_config
+    from core.config import fast_default, paper_default
+
+    parser, _ = build_parser()
+    args = parser.parse_args(["train", "x.obj", "--out", "m"])
+    assert build_config(args) == fast_default()
+    args = parser.parse_args(["train", "x.obj", "--arch", "gat", "--out", "m"])
+    assert build_config(args) == paper_default("gat")
+    args = parser.parse_args(["train", "x.obj", "--arch", "gin", "--epochs", "9", "--patience", "3", "--lr", "0.1",
+                              "--seam-weight", "20", "--dual", "augmented", "--seed", "5", "--out", "m"])
+    c = build_config(args)
+    assert (c.max_epochs, c.patience, c.lr, c.seam_weight, c.seed) == (9, 3, 0.1, 20.0, 5)
+    assert c.model.arch == "gin" and c.model.dual == "augmented" and c.model.hidden == 64

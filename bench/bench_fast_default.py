@@ -1,0 +1,110 @@
+"""Choose the fast default (``--arch fast``) by measurement, and record its quality-versus-training-time curve.
+
+Targets (issue 2, 2 cores): inference <= 50 ms on a 10k-face mesh; TPR >= 99 % at FPR <= 0.1 % on held-out
+bodies after at most 2 minutes of training on 20 bodies.
+
+Each candidate recipe trains on the same 20 generated bodies with the same wall-clock budget, selects its epoch on
+2 validation bodies and is scored on 4 test bodies never seen. Usage::
+
+    python bench/bench_fast_default.py [--budget 120] [--candidates NAME,...] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import torch
+
+from learning_common import (body_split, evaluate, inference_ms, machine_note, pct, ten_k_face_mesh,
+                             write_table)
+
+from core.config import FeatureConfig, ModelConfig, TrainConfig, fast_default
+from core.training import train
+
+PAPER_FEATURES = FeatureConfig()
+RICH = FeatureConfig(vertex=("position", "normal", "gaussian_curvature"), edge=("dihedral", "length_ratio"))
+FOURIER = FeatureConfig(vertex=("position_fourier", "normal", "gaussian_curvature"), edge=("dihedral", "length_ratio"))
+
+CANDIDATES = {
+    "paper-sage-mean": TrainConfig(features=PAPER_FEATURES, model=ModelConfig(arch="sage-mean")),
+    "sage64-rich-lr5e-3": TrainConfig(features=RICH, model=ModelConfig(arch="sage-mean"), lr=5e-3,
+                                      seam_weight=10.0),
+    "sage64-fourier-lr5e-3": TrainConfig(features=FOURIER, model=ModelConfig(arch="sage-mean"), lr=5e-3,
+                                         seam_weight=10.0),
+    "sage32-fourier-lr1e-2": TrainConfig(features=FOURIER, model=ModelConfig(arch="sage-mean", hidden=32),
+                                         lr=1e-2, seam_weight=10.0),
+    "sage32x4-fourier-lr1e-2-w3": TrainConfig(features=FOURIER, model=ModelConfig(arch="sage-mean", hidden=32,
+                                                                                  layers=4),
+                                              lr=1e-2, seam_weight=3.0),
+    "gin32-fourier-lr5e-3": TrainConfig(features=FOURIER, model=ModelConfig(arch="gin", hidden=32), lr=5e-3,
+                                        seam_weight=10.0),
+    "sage32-fourier-batch4": TrainConfig(features=FOURIER, model=ModelConfig(arch="sage-mean", hidden=32),
+                                         lr=1e-2, seam_weight=10.0, batch_meshes=4),
+    "fast (chosen)": fast_default(),
+}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--budget", type=float, default=120.0, help="training seconds per candidate")
+    ap.add_argument("--candidates", help="comma-separated names (default: all)")
+    ap.add_argument("--train", type=int, default=20)
+    ap.add_argument("--out", default="fast_default")
+    args = ap.parse_args()
+    torch.set_num_threads(2)
+    names = args.candidates.split(",") if args.candidates else list(CANDIDATES)
+    train_set, val_set, test_set = body_split(args.train, 2, 4)
+    mesh_10k = ten_k_face_mesh()
+    rows, curves = [], {}
+    for name in names:
+        config = CANDIDATES[name]
+        from dataclasses import replace
+        config = replace(config, max_seconds=args.budget, max_epochs=10_000)
+        t = time.perf_counter()
+        result = train(train_set, val_set, config)
+        wall = time.perf_counter() - t
+        q = evaluate(result.model, test_set)
+        cold, warm = inference_ms(result.model, mesh_10k)
+        epochs = len(result.history)
+        rows.append((name, config, result, q, cold, warm, wall, epochs))
+        curves[name] = [(h["seconds"], h["val_tpr"], h["val_fpr"], h["val_f1"]) for h in result.history]
+        print(name, json.dumps({k: round(v, 5) for k, v in q.items()}), f"epochs {epochs}", flush=True)
+
+    lines = [f"# Fast default: candidates under a {args.budget:.0f} s training budget",
+             "",
+             f"Machine: {machine_note()}",
+             "",
+             f"Data: {args.train} generated MakeHuman bodies (core.family, seed 2026) for training, 2 for validation "
+             "(epoch selection), 4 held-out test bodies (26756 quads = 40134 edges each, 1133 seams). "
+             "Test figures are micro averages at threshold 0.5; 'best TPR @ FPR<=0.1%' is the best ROC point over "
+             "all test edges (the threshold that would meet the FPR bound). Inference: median of 5 runs after a "
+             f"warm-up on the base body decimated to {mesh_10k.n_faces} faces, cold = features and dual graph "
+             "built each call, warm = cached. Training wall time is one run per candidate (not a median).",
+             "",
+             "| candidate | arch | hidden x layers | features | lr | seam w | batch | epochs in budget | "
+             "s/epoch | test TPR % | test FPR % | test F1 % | best TPR % @ FPR<=0.1% | infer cold ms | "
+             "infer warm ms | targets |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, c, r, q, cold, warm, wall, epochs in rows:
+        feats = "+".join(c.features.vertex + c.features.edge)
+        met_q = q["roc_tpr"] >= 0.99
+        met_t = cold <= 50
+        verdict = ("both met" if met_q and met_t else
+                   f"missed: {'quality' if not met_q else ''}{' and ' if not met_q and not met_t else ''}"
+                   f"{'inference' if not met_t else ''}")
+        lines.append(f"| {name} | {c.model.arch} | {c.model.hidden}x{c.model.layers} | {feats} | {c.lr:g} | "
+                     f"{c.seam_weight:g} | {c.batch_meshes} | {epochs} | {wall / max(epochs, 1):.1f} | "
+                     f"{pct(q['tpr'])} | {pct(q['fpr'])} | {pct(q['f1'])} | {pct(q['roc_tpr'])} | {cold:.0f} | "
+                     f"{warm:.0f} | {verdict} |")
+    lines += ["", "## Quality versus training time (validation bodies, threshold 0.5)", ""]
+    for name, pts in curves.items():
+        lines.append(f"**{name}**: " + "; ".join(f"{s:.0f} s: TPR {pct(tpr)} / FPR {pct(fpr)} / F1 {pct(f1)}"
+                                                for s, tpr, fpr, f1 in pts))
+        lines.append("")
+    write_table(args.out, "\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()

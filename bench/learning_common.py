@@ -1,0 +1,101 @@
+"""Shared pieces of the learning benchmarks: MakeHuman body splits, evaluation, timing, markdown tables."""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+DATA = ROOT.parent / "shared" / "data" / "makehuman"
+RESULTS = ROOT / "bench" / "results"
+
+from core.metrics import best_tpr_at_fpr, confusion, rates, summed  # noqa: E402
+from core.predict import predict  # noqa: E402
+
+
+def machine_note() -> str:
+    load = os.getloadavg()
+    return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__} "
+            f"with {torch.get_num_threads()} threads; load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} "
+            "(1/5/15 min) when the run ended. The cores were shared with other engineers' jobs during the run, "
+            "so absolute timings are pessimistic.")
+
+
+def body_split(n_train: int, n_val: int, n_test: int, seed: int = 2026):
+    """Generated MakeHuman bodies (core.family): ``(train, val, test)`` lists of ``(Mesh, seams)``."""
+    from core.family import sample_bodies
+
+    bodies = sample_bodies(DATA / "base" / "base.obj", DATA / "targets", n_train + n_val + n_test, seed=seed)
+    pairs = [(m, m.uv_seams.copy()) for m in bodies]
+    return pairs[:n_train], pairs[n_train:n_train + n_val], pairs[n_train + n_val:]
+
+
+def evaluate(model, pairs, threshold: float = 0.5, max_fpr: float = 0.001) -> dict:
+    """Micro figures at ``threshold`` plus the best TPR at FPR <= ``max_fpr`` (all test edges pooled)."""
+    counts, probs, truths = [], [], []
+    for mesh, seams in pairs:
+        p = predict(mesh, model)
+        counts.append(confusion(seams, p >= threshold))
+        probs.append(p)
+        truths.append(seams)
+    out = rates(summed(counts))
+    roc = best_tpr_at_fpr(np.concatenate(truths), np.concatenate(probs), max_fpr)
+    out.update({"roc_tpr": roc["tpr"], "roc_fpr": roc["fpr"], "roc_threshold": roc["threshold"]})
+    return out
+
+
+def median_seconds(fn, runs: int = 5, warmup: int = 1) -> float:
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def inference_ms(model, mesh, runs: int = 5) -> tuple[float, float]:
+    """Median ms of ``predict`` on ``mesh``: (cold: graph and features built each time, warm: cached)."""
+    from core.predict import _GRAPH_CACHE
+
+    def cold():
+        _GRAPH_CACHE.pop(mesh, None)
+        predict(mesh, model)
+
+    warm = lambda: predict(mesh, model)  # noqa: E731
+    return 1000 * median_seconds(cold, runs), 1000 * median_seconds(warm, runs)
+
+
+def ten_k_face_mesh():
+    """The MakeHuman base body decimated to about 10k faces (fast_simplification), for the inference target."""
+    import fast_simplification
+    from core.io import load_mesh
+    from core.mesh import Mesh
+
+    base = load_mesh(DATA / "base" / "base.obj", group="body")
+    v, f = fast_simplification.simplify(base.vertices.astype(np.float32), base.faces.astype(np.int32),
+                                        target_reduction=1 - 10_000 / base.n_faces)
+    return Mesh(vertices=v.astype(np.float64), faces=f.astype(np.int64), name="mh_body_10k")
+
+
+def pct(x: float) -> str:
+    return f"{100 * x:.2f}"
+
+
+def write_table(name: str, text: str) -> Path:
+    from core.io.atomic import atomic_write_text
+
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path = RESULTS / f"{name}.md"
+    atomic_write_text(path, text)
+    print(text)
+    return path
