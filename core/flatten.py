@@ -25,6 +25,8 @@ from .distortion import jacobian_terms
 
 METHOD_LSCM, METHOD_TUTTE, METHOD_SLIM = 0, 1, 2
 METHOD_NAMES = ("lscm", "tutte", "slim")
+HOLE_COMPACTNESS = 0.2
+"""Boundary loops at least this compact (4 pi area / length^2) are filled for LSCM; slits are not."""
 
 
 @dataclass(frozen=True)
@@ -116,20 +118,51 @@ def _sub(cut: CutMesh, shells: np.ndarray):
 
 
 def lscm(cut: CutMesh, shells: np.ndarray) -> np.ndarray:
-    """LSCM of ``shells`` in one solve; returns ``uv (Vc, 2)`` (zeros elsewhere, NaN possible for bad input)."""
+    """LSCM of ``shells`` in one solve; returns ``uv (Vc, 2)`` (zeros elsewhere; NaN rows for a shell whose solve
+    failed, which the caller replaces). If the batched solve fails, the shells are solved one by one."""
     uv = np.zeros((len(cut.vertices), 2))
     shells = np.asarray(shells, dtype=np.int64)
     if not len(shells):
         return uv
-    verts, faces, _ = _sub(cut, shells)
+    try:
+        return _lscm_solve(cut, shells, uv)
+    except RuntimeError:
+        if len(shells) == 1:
+            verts, _, _ = _sub(cut, shells)
+            uv[verts] = np.nan
+            return uv
+    for s in shells.tolist():
+        uv = _lscm_or_nan(cut, s, uv)
+    return uv
+
+
+def _lscm_or_nan(cut: CutMesh, shell: int, uv: np.ndarray) -> np.ndarray:
+    try:
+        return _lscm_solve(cut, np.array([shell]), uv)
+    except RuntimeError:
+        verts, _, _ = _sub(cut, np.array([shell]))
+        uv[verts] = np.nan
+        return uv
+
+
+def _lscm_solve(cut: CutMesh, shells: np.ndarray, uv: np.ndarray) -> np.ndarray:
     a, b, d = _pins(cut, shells)
+    same = (a == b) | (d <= 0)
+    out = uv.copy()
+    if same.any():
+        # No two distinct pins (all of the shell's vertices coincide): leave it to the fallback.
+        out[np.isin(cut.shell_of_vertex, shells[same])] = np.nan
+        shells, a, b, d = shells[~same], a[~same], b[~same], d[~same]
+        if not len(shells):
+            return out
+    verts, faces, _ = _sub(cut, shells)
     loc = np.searchsorted(verts, np.r_[a, b])
     bc = np.zeros((2 * len(shells), 2))
     bc[len(shells):, 0] = np.maximum(d, 1e-9)
     with np.errstate(all="ignore"):
         sol, _ = igl.lscm(cut.vertices[verts], faces, loc.astype(np.int64), bc)
-    uv[verts] = sol
-    return uv
+    out[verts] = sol
+    return out
 
 
 def tutte(cut: CutMesh, shell: int) -> np.ndarray | None:
@@ -198,8 +231,8 @@ def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.nda
 
 
 def fill_holes(cut: CutMesh) -> CutMesh:
-    """The cut mesh with every boundary loop but the longest of each shell closed by a fan of faces around a new
-    vertex at the loop's centroid, so each shell becomes a disc for LSCM and Tutte (the classic way to flatten a
+    """The cut mesh with every hole-like boundary loop (see HOLE_COMPACTNESS) but the longest of each shell
+    closed by a fan of faces around a new vertex at the loop's centroid, so each shell becomes a disc for LSCM and Tutte (the classic way to flatten a
     shell with holes without cutting it). Real vertices and faces keep their ids; the fans come after them."""
     from .cut import CutMesh as _CutMesh
 
@@ -222,6 +255,15 @@ def fill_holes(cut: CutMesh) -> CutMesh:
     first = np.r_[True, loop_shell[order][1:] != loop_shell[order][:-1]]
     fill = np.ones(len(loops), dtype=bool)
     fill[order[first]] = False
+    # Only hole-like loops are filled: a slit (a dangling seam opened up) encloses almost no area, and a fan
+    # over it would fold; compactness 4 pi |vector area| / length^2 is 1 for a circle and ~0 for a slit.
+    cnt0 = np.maximum(np.bincount(loop, minlength=len(loops)), 1)
+    c0 = np.stack([np.bincount(loop, weights=cut.vertices[a][:, j], minlength=len(loops)) for j in range(3)],
+                  1) / cnt0[:, None]
+    cross = np.cross(cut.vertices[a] - c0[loop], cut.vertices[b] - c0[loop])
+    varea = 0.5 * np.linalg.norm(np.stack([np.bincount(loop, weights=cross[:, j], minlength=len(loops))
+                                           for j in range(3)], 1), axis=1)
+    fill &= 4 * np.pi * varea >= HOLE_COMPACTNESS * np.maximum(length, 1e-300) ** 2
     if not fill.any():
         return cut
     filled = np.flatnonzero(fill)
@@ -285,6 +327,7 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
     bad = _flipped_shells(work, uv, degen)
     bad |= has_degen
     loops = work.shell_stats["boundary_loops"]
+    holes = cut.shell_stats["boundary_loops"] > 1
     for s in np.flatnonzero(bad & ~has_degen).tolist():
         # A few folded faces (LSCM's free boundary can fold a sharp corner): untangle them locally first.
         for rings in (2, 5):
@@ -294,7 +337,8 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
                 bad[s] = False
                 break
     for s in np.flatnonzero(bad).tolist():
-        t = tutte(work, s) if loops[s] == 1 else None
+        # A shell with holes that still folds is better cut into a disc (the caller does) than Tutte-mapped.
+        t = tutte(work, s) if loops[s] == 1 and not (holes[s] and not has_degen[s]) else None
         if t is None:
             needs_disc[s] = True
             continue
@@ -317,6 +361,11 @@ def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = 12,
     has_degen = np.bincount(cut.shell_of_face, weights=degen, minlength=cut.n_shells) > 0
     ok = ~start.needs_disc & ~has_degen & ~_flipped_shells(cut, start.uv, degen)
     uv, iters = _slim(cut, start.uv, np.flatnonzero(ok), slim_iterations, slim_tolerance, degen)
+    # A Tutte start is far from the optimum: give those shells more iterations in their own solve.
+    far = ok & (start.method == METHOD_TUTTE)
+    if far.any() and iters >= slim_iterations:
+        uv, more = _slim(cut, uv, np.flatnonzero(far), 2 * slim_iterations, slim_tolerance, degen)
+        iters += more
     method = start.method.copy()
     method[ok & (iters > 0)] = METHOD_SLIM
     return FlattenResult(uv=uv, method=method, needs_disc=start.needs_disc, slim_iterations=iters,
