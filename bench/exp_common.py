@@ -1,0 +1,184 @@
+"""Shared pieces of the paper-experiment scripts (bench/exp_*.py): MH10000 splits, training with a budget,
+seam-detection figures, UV figures before/after post-processing, markdown tables.
+
+Everything here calls the project's own functions (core.datasets, core.training, core.predict, core.metrics,
+core.postprocess, core.unwrap); nothing is re-implemented. Shapes: seams and probabilities are ``(E,)`` arrays over
+``mesh.edges``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import torch  # noqa: E402
+
+from core.checkpoint import load_model, save_model  # noqa: E402
+from core.config import TrainConfig, fast_default, paper_default  # noqa: E402
+from core.metrics import best_tpr_at_fpr, confusion, rates, summed  # noqa: E402
+from core.postprocess import PostprocessParams, postprocess_stages  # noqa: E402
+from core.predict import predict  # noqa: E402
+from core.training import train  # noqa: E402
+from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
+
+RESULTS = ROOT / "bench" / "results"
+BENCH_DATA = ROOT / "bench" / "data"
+MH10000_DIR = BENCH_DATA / "mh10000"
+MODELS_DIR = BENCH_DATA / "exp_models"
+SHARED_DATA = ROOT.parent / "shared" / "data"
+
+# The paper's best seam detection (GraphSAGE-LSTM on CG10000, Table 1), as fractions.
+PAPER_BEST = {"fpr": 0.0004, "tpr": 0.9856, "accuracy": 0.9990}
+
+# UV options used for every distortion figure in these experiments: SLIM-refined, not packed (the figures are
+# per-shell scaled, so packing does not change them).
+UV_OPTIONS = UnwrapOptions(quality="final", pack=False)
+
+
+def machine_note() -> str:
+    load = os.getloadavg()
+    return (f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, torch "
+            f"{torch.__version__} with {torch.get_num_threads()} threads; load average {load[0]:.1f} / {load[1]:.1f} "
+            f"/ {load[2]:.1f} (1/5/15 min) at the end of the run. The 2 cores were shared with other engineers' "
+            "jobs, so every time here is pessimistic.")
+
+
+def pairs(meshes) -> list:
+    """``[(mesh, mesh.uv_seams)]``: the artist's seams as labels."""
+    return [(m, np.asarray(m.uv_seams, dtype=bool).copy()) for m in meshes]
+
+
+def load_mh10000(dataset_dir: str | Path = MH10000_DIR) -> dict[str, list]:
+    """The three splits of a built MH10000 as ``{split: [(Mesh, seams)]}`` (core.datasets.load_split)."""
+    from core.datasets import load_split
+
+    return {s: pairs(load_split(dataset_dir, s)) for s in ("train", "val", "test")}
+
+
+def config_for(arch: str, max_seconds: float | None, max_epochs: int = 1000, seed: int = 0) -> TrainConfig:
+    """The paper's settings for ``arch`` (or the fast default for ``"fast"``) with a wall-clock budget."""
+    base = fast_default() if arch == "fast" else paper_default(arch)
+    return replace(base, max_seconds=max_seconds, max_epochs=max_epochs, seed=seed)
+
+
+def train_timed(train_set, val_set, config: TrainConfig) -> tuple[object, dict]:
+    """Train; returns ``(model, facts)`` with epochs run, best epoch, stop reason and train seconds."""
+    t = time.perf_counter()
+    result = train(train_set, val_set, config)
+    seconds = time.perf_counter() - t
+    return result.model, {"epochs": len(result.history), "best_epoch": result.best_epoch,
+                          "stop_reason": result.stop_reason, "train_seconds": seconds,
+                          "train_meshes": len(train_set), "val_meshes": len(val_set)}
+
+
+def cached_model(name: str, train_set, val_set, config: TrainConfig, retrain: bool = False,
+                 models_dir: Path | None = MODELS_DIR):
+    """Train (or load a model this script trained before with the same config) and keep it in ``models_dir``."""
+    folder = None if models_dir is None else Path(models_dir) / name
+    if folder is not None and not retrain and (folder / "model.json").is_file():
+        model = load_model(folder)
+        facts = model.metadata.get("exp_facts")
+        if facts and model.metadata.get("train_config") == config.to_dict():
+            return model, dict(facts, cached=True)
+    model, facts = train_timed(train_set, val_set, config)
+    if folder is not None:
+        model.metadata["exp_facts"] = facts
+        save_model(folder, model)
+    return model, dict(facts, cached=False)
+
+
+def probabilities(model, test_set) -> list[np.ndarray]:
+    return [predict(m, model) for m, _ in test_set]
+
+
+def detection(test_set, probs: list[np.ndarray], threshold: float = 0.5) -> dict:
+    """Micro FPR/TPR/accuracy/precision/F1 (fractions) at ``threshold`` over the test meshes, plus per-mesh F1 and
+    the best ROC point with FPR <= the paper's best FPR (pooled edges)."""
+    counts = [confusion(s, p >= threshold) for (_, s), p in zip(test_set, probs)]
+    out = rates(summed(counts))
+    out["per_mesh_f1"] = [rates(c)["f1"] for c in counts]
+    roc = best_tpr_at_fpr(np.concatenate([s for _, s in test_set]), np.concatenate(probs), PAPER_BEST["fpr"])
+    out["roc_tpr_at_paper_fpr"] = roc["tpr"]
+    out["roc_threshold"] = roc["threshold"]
+    return out
+
+
+def beats_paper(r: dict) -> bool:
+    """FPR no higher, TPR and accuracy no lower than the paper's best (fractions)."""
+    return r["fpr"] <= PAPER_BEST["fpr"] and r["tpr"] >= PAPER_BEST["tpr"] and r["accuracy"] >= PAPER_BEST["accuracy"]
+
+
+def uv_figures(mesh, seams: np.ndarray, min_shell_faces: int, options: UnwrapOptions = UV_OPTIONS) -> dict:
+    """Area distortion, shells, smallest shell, shells below ``min_shell_faces`` and flips of ``unwrap``."""
+    res = unwrap(mesh, seams, options)
+    sizes = np.bincount(res.shell_of_face)
+    return {"area_distortion": float(res.report["area_distortion"]), "shells": int(res.report["shells"]),
+            "min_shell": int(sizes.min()), "small_shells": int((sizes < max(min_shell_faces, 1)).sum()),
+            "flips": int(res.report["flips"]), "added_cuts": int(res.report["added_cut_edges"]),
+            "seconds": float(res.report["seconds"]["total"])}
+
+
+def mean_figures(rows: list[dict]) -> dict:
+    """Mean of distortion and shell count, min of smallest shell, sums of small shells and flips over meshes."""
+    return {"area_distortion": float(np.mean([r["area_distortion"] for r in rows])),
+            "shells": float(np.mean([r["shells"] for r in rows])),
+            "min_shell": int(min(r["min_shell"] for r in rows)),
+            "small_shells": int(sum(r["small_shells"] for r in rows)),
+            "flips": int(sum(r["flips"] for r in rows))}
+
+
+def bpp_app(test_set, probs, params: PostprocessParams = PostprocessParams()) -> tuple[dict, dict, list]:
+    """Mean UV figures before post-processing (the thresholded seams) and after (``postprocess`` with ``params``),
+    over the test meshes; also the per-mesh (bpp, app) rows."""
+    per = []
+    for (mesh, _), p in zip(test_set, probs):
+        stages = postprocess_stages(mesh, p, params)
+        final = stages["dst" if params.dst else "merge"]
+        per.append((uv_figures(mesh, stages["threshold"], params.min_shell_faces),
+                    uv_figures(mesh, final, params.min_shell_faces)))
+    return mean_figures([b for b, _ in per]), mean_figures([a for _, a in per]), per
+
+
+def artist_figures(test_set, min_shell_faces: int = PostprocessParams().min_shell_faces) -> dict:
+    """The artist's seams through the same unwrap, averaged over the test meshes."""
+    return mean_figures([uv_figures(m, s, min_shell_faces) for m, s in test_set])
+
+
+def pct(x: float, digits: int = 2) -> str:
+    return "nan" if x is None or not math.isfinite(x) else f"{100 * x:.{digits}f}"
+
+
+def num(x: float, digits: int = 3) -> str:
+    return "nan" if x is None or not math.isfinite(float(x)) else f"{float(x):.{digits}f}"
+
+
+def md_table(header: list[str], rows: list[list]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def write_result(name: str, text: str, data: dict | None = None, results_dir: Path = RESULTS) -> Path:
+    """Write ``results_dir/<name>.md`` (and ``<name>.json`` with the raw figures when ``data``), atomically."""
+    from core.io.atomic import atomic_write_text
+
+    results_dir = Path(results_dir)
+    results_dir.mkdir(parents=True, exist_ok=True)
+    path = results_dir / f"{name}.md"
+    atomic_write_text(path, text)
+    if data is not None:
+        atomic_write_text(results_dir / f"{name}.json", json.dumps(data, indent=1, default=float))
+    print(text, flush=True)
+    return path

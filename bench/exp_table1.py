@@ -1,0 +1,145 @@
+"""Table 1 of the paper on MH10000: seam detection and UV figures before/after post-processing, per architecture.
+
+For every architecture (GCN, GAT, GraphSAGE mean/pool/gcn/lstm, GIN; the paper's hyper-parameters: 3 x 64,
+residuals, seam weight 100, Adam lr 5e-4, patience 50) and the fast default (``--arch fast``), train on MH10000's
+training split (selection by its validation split), then on the test split report FPR / TPR / accuracy (micro, at
+threshold 0.5), F1, average area distortion and shell count before post-processing (BPP: the thresholded seams)
+and after (APP: ``core.postprocess.postprocess`` with its defaults), plus the artist's seams through the same
+unwrap. REDUCED to fit 2 shared cores: each row has a wall-clock training budget (the paper trains to early
+stopping) and GAT / SAGE-LSTM train on fewer meshes; the table states both per row.
+
+Usage::
+
+    nice -n 10 python bench/exp_table1.py [--budget 150] [--slow-budget 150] [--slow-train 15] [--archs gcn,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+
+from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, artist_figures, beats_paper, bpp_app, cached_model,
+                        config_for, detection, load_mh10000, machine_note, md_table, num, pct, probabilities,
+                        write_result)
+
+from core.postprocess import PostprocessParams
+
+ALL_ARCHS = ("gcn", "gat", "sage-mean", "sage-pool", "sage-gcn", "sage-lstm", "gin", "fast")
+SLOW_ARCHS = ("gat", "sage-lstm")
+NAMES = {"gcn": "GCN", "gat": "GAT", "sage-mean": "GraphSAGE mean", "sage-pool": "GraphSAGE pool",
+         "sage-gcn": "GraphSAGE gcn", "sage-lstm": "GraphSAGE LSTM", "gin": "GIN", "fast": "fast default"}
+HEADER = ["model", "train meshes", "budget s", "epochs (best)", "train s", "FPR %", "TPR %", "Acc %", "F1 %",
+          "TPR % @ FPR<=0.04%", "dist BPP", "dist APP", "shells BPP", "shells APP", "min shell APP", "flips APP"]
+
+
+def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget: float = 150.0,
+               slow_train: int = 15, params: PostprocessParams = PostprocessParams(), models_dir=MODELS_DIR,
+               max_epochs: int = 1000, retrain: bool = False, log=print) -> tuple[list[list], dict]:
+    """Rows of Table 1 (``HEADER`` columns, artist row last) and the raw figures per row."""
+    train_all, val, test = splits["train"], splits["val"], splits["test"]
+    rows, data = [], {"rows": {}, "params": params.to_dict()}
+    for arch in archs:
+        slow = arch in SLOW_ARCHS
+        train_set = train_all[:slow_train] if slow else train_all
+        b = slow_budget if slow else budget
+        config = config_for(arch, b, max_epochs=max_epochs)
+        model, facts = cached_model(f"table1_{arch}", train_set, val, config, retrain=retrain,
+                                    models_dir=models_dir)
+        t = time.perf_counter()
+        probs = probabilities(model, test)
+        det = detection(test, probs)
+        bpp, app, _ = bpp_app(test, probs, params)
+        data["rows"][arch] = {"facts": facts, "detection": det, "bpp": bpp, "app": app, "budget": b,
+                              "beats_paper": beats_paper(det), "eval_seconds": time.perf_counter() - t}
+        rows.append([NAMES[arch], len(train_set), f"{b:.0f}", f"{facts['epochs']} ({facts['best_epoch']})",
+                     f"{facts['train_seconds']:.0f}", pct(det["fpr"], 3), pct(det["tpr"]), pct(det["accuracy"]),
+                     pct(det["f1"]), pct(det["roc_tpr_at_paper_fpr"]), num(bpp["area_distortion"]),
+                     num(app["area_distortion"]), num(bpp["shells"], 1), num(app["shells"], 1), app["min_shell"],
+                     app["flips"]])
+        log(" | ".join(str(c) for c in rows[-1]))
+    art = artist_figures(test, params.min_shell_faces)
+    data["artist"] = art
+    rows.append(["artist seams (same unwrap)", "", "", "", "", "0", "100", "100", "100", "",
+                 num(art["area_distortion"]), num(art["area_distortion"]), num(art["shells"], 1),
+                 num(art["shells"], 1), art["min_shell"], art["flips"]])
+    return rows, data
+
+
+def targets_text(data: dict, params: PostprocessParams) -> list[str]:
+    """Met/missed lines for the issue's targets."""
+    art = data["artist"]
+    out = []
+    best = [a for a, r in data["rows"].items() if r["beats_paper"]]
+    out.append(f"- Beat the paper's best detection (FPR <= {pct(PAPER_BEST['fpr'], 2)} %, TPR >= "
+               f"{pct(PAPER_BEST['tpr'])} %, accuracy >= {pct(PAPER_BEST['accuracy'])} %) at threshold 0.5: "
+               + (f"MET by {', '.join(NAMES[a] for a in best)}." if best else "MISSED by every row."))
+    if "fast" in data["rows"]:
+        d = data["rows"]["fast"]["detection"]
+        out.append(f"- Fast default: FPR {pct(d['fpr'], 3)} %, TPR {pct(d['tpr'])} %, accuracy "
+                   f"{pct(d['accuracy'])} % ({'beats' if beats_paper(d) else 'does not beat'} the paper's best).")
+    for arch, r in data["rows"].items():
+        app = r["app"]
+        within = abs(app["shells"] - art["shells"]) <= 0.2 * art["shells"]
+        small = app["small_shells"] == 0
+        dist = app["area_distortion"] <= art["area_distortion"]
+        out.append(f"- {NAMES[arch]} after post-processing: shells {app['shells']:.1f} vs artist {art['shells']:.1f} "
+                   f"({'within' if within else 'NOT within'} 20 %); shells below {params.min_shell_faces} faces: "
+                   f"{app['small_shells']} ({'met' if small else 'missed'}); area distortion "
+                   f"{app['area_distortion']:.3f} vs artist {art['area_distortion']:.3f} "
+                   f"({'met' if dist else 'missed'}).")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--data", default=str(MH10000_DIR))
+    ap.add_argument("--budget", type=float, default=150.0, help="training seconds per fast architecture")
+    ap.add_argument("--slow-budget", type=float, default=150.0, help="training seconds for GAT / SAGE-LSTM")
+    ap.add_argument("--slow-train", type=int, default=15, help="training meshes for GAT / SAGE-LSTM")
+    ap.add_argument("--archs", help="comma-separated (default: all)")
+    ap.add_argument("--retrain", action="store_true", help="ignore models cached in bench/data/exp_models")
+    ap.add_argument("--name", default="exp_table1")
+    args = ap.parse_args()
+    torch.set_num_threads(2)
+    t0 = time.perf_counter()
+    splits = load_mh10000(args.data)
+    archs = tuple(args.archs.split(",")) if args.archs else ALL_ARCHS
+    params = PostprocessParams()
+    rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, params,
+                            retrain=args.retrain)
+    test = splits["test"]
+    n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))
+    wall = time.perf_counter() - t0
+    text = "\n".join([
+        "# Table 1 on MH10000: architectures, seam detection and UV figures before/after post-processing", "",
+        f"Machine: {machine_note()}", "",
+        f"Data: MH10000 from `{args.data}` (bench/data, git-ignored): {n_tr} train / {n_va} validation / {n_te} test "
+        f"bodies, each {test[0][0].n_faces} faces, {test[0][0].n_edges} edges, "
+        f"{sum(int(s.sum()) for _, s in test)} seam edges over the test set. Training seed 0 (TrainConfig.seed), "
+        "dataset seed 0.", "",
+        "Settings: the paper's (3 layers x 64, residual after every layer, seam weight 100, Adam lr 5e-4, patience "
+        "50, features position + normal + Gaussian curvature, line graph); the fast default is "
+        "`core.config.fast_default()`. REDUCED: training stops at the wall-clock budget in the 'budget s' column "
+        f"(checked after each epoch) instead of only by early stopping; GAT and GraphSAGE-LSTM train on the first "
+        f"{args.slow_train} training bodies only (a step costs seconds on 2 cores). 'epochs (best)' = epochs run "
+        "(epoch whose validation loss was lowest, whose weights were kept).", "",
+        "Detection: micro averages over the test bodies at threshold 0.5 (FPR with 3 decimals); 'TPR @ FPR<=0.04%' "
+        "is the best ROC point whose FPR is at most the paper's best FPR. UV figures: mean over the test bodies of "
+        "`core.unwrap.unwrap(quality='final')` (LSCM + SLIM, per-shell scaled area distortion as in "
+        "shared/docs/metrics.md); BPP = the thresholded seams, APP = `core.postprocess.postprocess` with "
+        f"{params.to_dict()}; 'min shell' is the smallest shell in faces over the test bodies.", "",
+        md_table(HEADER, rows), "",
+        f"Paper's best (GraphSAGE-LSTM on CG10000): FPR {pct(PAPER_BEST['fpr'])} %, TPR {pct(PAPER_BEST['tpr'])} %, "
+        f"accuracy {pct(PAPER_BEST['accuracy'])} %.", "",
+        "## Targets", "", *targets_text(data, params), "",
+        f"Whole run: {wall:.0f} s (models are cached in bench/data/exp_models; a cached row reports its original "
+        "train time).", ""])
+    data.update({"machine": machine_note(), "wall_seconds": wall, "splits": [n_tr, n_va, n_te],
+                 "slow_train": args.slow_train})
+    write_result(args.name, text, data)
+
+
+if __name__ == "__main__":
+    main()
