@@ -29,9 +29,16 @@ class SeamModel:
 
 
 def build_model(features, config, metadata: dict | None = None) -> SeamModel:
-    """A freshly initialised :class:`SeamModel` for a feature and model configuration."""
+    """A freshly initialised :class:`SeamModel` for a feature and model configuration.
+
+    ``arch="fast"`` is stored as the concrete architecture it stands for today, so a saved model keeps loading
+    the same network even if the fast default changes later.
+    """
+    from dataclasses import replace
+
     from ..features import feature_dim
 
+    config = replace(config, arch=resolve_arch(config.arch))
     in_dim = feature_dim(features)
     return SeamModel(SeamNetwork(in_dim, config), features, config, in_dim, dict(metadata or {}))
 

@@ -107,3 +107,8 @@ def test_configs_round_trip_through_json():
         TrainConfig.from_dict(doc)
     with pytest.raises(ConfigError, match="unknown field"):
         ModelConfig.from_dict({"arch": "gcn", "colour": 1})
+
+
+def test_fast_is_stored_as_its_concrete_architecture():
+    model = build_model(FEATURES, ModelConfig(arch="fast"))
+    assert model.config.arch == FAST_ARCH != "fast"
