@@ -205,8 +205,10 @@ def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.nda
     fids = np.flatnonzero(cut.shell_of_face == shell)
     faces = cut.faces[fids]
     a = signed_areas(uv, faces)
+    fin = np.isfinite(a)
+    eps = 1e-9 * float(np.median(np.abs(a[fin]))) if fin.any() else 0.0
     region = np.zeros(len(cut.vertices), dtype=bool)
-    region[faces[a <= 0].reshape(-1)] = True
+    region[faces[~(a > eps)].reshape(-1)] = True
     for _ in range(rings):
         region[faces[region[faces].any(1)].reshape(-1)] = True
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
@@ -225,7 +227,7 @@ def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.nda
     out = uv.copy()
     sol = spsolve(lap[fi][:, fi].tocsc(), -lap[fi][:, ci] @ uv[verts[ci]])
     out[verts[fi]] = np.asarray(sol).reshape(len(fi), 2)
-    if not np.isfinite(out).all() or (signed_areas(out, faces) <= 0).any():
+    if not np.isfinite(out).all() or (signed_areas(out, faces) <= eps).any():
         return None
     return out
 
@@ -296,7 +298,10 @@ def _flipped_shells(cut: CutMesh, uv: np.ndarray, bad_faces: np.ndarray) -> np.n
     if len(bad_faces) < len(cut.faces):
         bad_faces = np.r_[bad_faces, np.ones(len(cut.faces) - len(bad_faces), dtype=bool)]
     a = signed_areas(uv, cut.faces)
-    bad = (~np.isfinite(a)) | ((a <= 0) & ~bad_faces) | ~np.isfinite(uv[cut.faces]).all(axis=(1, 2))
+    # Near-zero UV area counts as folded: it would round to zero or below once the atlas is scaled.
+    fin = np.isfinite(a)
+    eps = 1e-9 * float(np.median(np.abs(a[fin]))) if fin.any() else 0.0
+    bad = (~fin) | ((a <= eps) & ~bad_faces) | ~np.isfinite(uv[cut.faces]).all(axis=(1, 2))
     return np.bincount(cut.shell_of_face, weights=bad, minlength=cut.n_shells) > 0
 
 
