@@ -26,7 +26,7 @@ from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, artist_figures, bea
 
 from core.postprocess import PostprocessParams
 
-ALL_ARCHS = ("gcn", "gat", "sage-mean", "sage-pool", "sage-gcn", "sage-lstm", "gin", "fast")
+ALL_ARCHS = ("fast", "sage-mean", "gcn", "sage-gcn", "gin", "sage-pool", "gat", "sage-lstm")
 SLOW_ARCHS = ("gat", "sage-lstm")
 NAMES = {"gcn": "GCN", "gat": "GAT", "sage-mean": "GraphSAGE mean", "sage-pool": "GraphSAGE pool",
          "sage-gcn": "GraphSAGE gcn", "sage-lstm": "GraphSAGE LSTM", "gin": "GIN", "fast": "fast default"}
@@ -53,7 +53,8 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
         bpp, app, _ = bpp_app(test, probs, params)
         data["rows"][arch] = {"facts": facts, "detection": det, "bpp": bpp, "app": app, "budget": b,
                               "beats_paper": beats_paper(det), "eval_seconds": time.perf_counter() - t}
-        rows.append([NAMES[arch], len(train_set), f"{b:.0f}", f"{facts['epochs']} ({facts['best_epoch']})",
+        budget_text = "none" if b is None else f"{b:.0f}"
+        rows.append([NAMES[arch], len(train_set), budget_text, f"{facts['epochs']} ({facts['best_epoch']})",
                      f"{facts['train_seconds']:.0f}", pct(det["fpr"], 3), pct(det["tpr"]), pct(det["accuracy"]),
                      pct(det["f1"]), pct(det["roc_tpr_at_paper_fpr"]), num(bpp["area_distortion"]),
                      num(app["area_distortion"]), num(bpp["shells"], 1), num(app["shells"], 1), app["min_shell"],

@@ -1,0 +1,105 @@
+"""Smoke test of the experiment scripts' core functions (bench/exp_*.py) on tiny labelled cubes.
+
+Checks the shape of every table (rows and columns) and that its numbers are finite; the real runs on MH10000 are
+in bench/results/exp_*.md.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "bench"
+sys.path.insert(0, str(BENCH))
+
+from tests.core.learning_meshes import uv_cube  # noqa: E402
+
+import exp_common  # noqa: E402
+import exp_generalization  # noqa: E402
+import exp_robustness  # noqa: E402
+import exp_table1  # noqa: E402
+import exp_table2  # noqa: E402
+
+
+def _finite_cells(rows, skip_first: int = 1) -> list[float]:
+    """Every numeric value in the rows (cells like '1.0 +- 0.2' or '12 (3)' give each number)."""
+    values = []
+    for row in rows:
+        for cell in row[skip_first:]:
+            for token in str(cell).replace("(", " ").replace(")", " ").replace("/", " ").split():
+                try:
+                    values.append(float(token))
+                except ValueError:
+                    continue
+    return values
+
+
+@pytest.fixture(scope="module")
+def cubes():
+    return exp_common.pairs([uv_cube(3, noise=0.03, seed=i, name=f"cube{i}") for i in range(4)])
+
+
+@pytest.fixture(scope="module")
+def tiny_model(cubes):
+    model, facts = exp_common.train_timed(cubes[:2], cubes[2:3], exp_common.config_for("fast", None, max_epochs=1))
+    assert facts["epochs"] == 1 and facts["train_meshes"] == 2
+    return model
+
+
+def test_table1_rows_and_columns(cubes):
+    splits = {"train": cubes[:2], "val": cubes[2:3], "test": cubes[3:]}
+    rows, data = exp_table1.run_table1(splits, ("gcn", "gat"), budget=None, slow_budget=None, slow_train=1,
+                                       models_dir=None, max_epochs=1, log=lambda *_: None)
+    assert [r[0] for r in rows] == ["GCN", "GAT", "artist seams (same unwrap)"]
+    assert all(len(r) == len(exp_table1.HEADER) for r in rows)
+    assert rows[0][1] == 2 and rows[1][1] == 1  # GAT trains on slow_train meshes
+    values = _finite_cells(rows)
+    assert values and all(math.isfinite(v) for v in values)
+    for arch in ("gcn", "gat"):
+        det = data["rows"][arch]["detection"]
+        assert 0.0 <= det["fpr"] <= 1.0 and 0.0 <= det["tpr"] <= 1.0
+        assert data["rows"][arch]["app"]["flips"] == 0
+    # The artist's cube seams: 6 square charts, no distortion to speak of.
+    assert data["artist"]["shells"] == 6.0 and data["artist"]["area_distortion"] < 1e-3
+    lines = exp_table1.targets_text(data, exp_table1.PostprocessParams())
+    assert len(lines) == 3 and ("MISSED" in lines[0] or "MET" in lines[0])
+
+
+def test_table2_variants(cubes):
+    rng = np.random.default_rng(0)
+    test = cubes[3:]
+    probs = [np.clip(0.8 * s + 0.4 * rng.random(len(s)), 0, 1) for _, s in test]
+    rows, data = exp_table2.run_table2(test, probs, log=lambda *_: None)
+    assert len(rows) == 8 and all(len(r) == len(exp_table2.HEADER) for r in rows)
+    assert rows[0][0] == "thresholded (BPP)" and rows[-1][0] == "artist seams (same unwrap)"
+    assert all(math.isfinite(v) for v in _finite_cells(rows))
+    assert all(f["flips"] == 0 for f in data["variants"]["skeleton + DST (default)"])
+
+
+def test_robustness_tables(cubes):
+    rows, data = exp_robustness.random_splits(cubes, 1, 1, "fast", None, n_splits=2, max_epochs=1,
+                                              log=lambda *_: None)
+    assert len(rows) == 3 and rows[-1][0].startswith("mean +- std over 2")
+    assert all(len(r) == len(exp_robustness.HEADER) for r in rows)
+    assert all(math.isfinite(v) for v in _finite_cells(rows))
+    grown = exp_robustness.grown(cubes[:2], 5, seed=0)
+    assert [m.name for m, _ in grown] == ["cube0", "cube1", "cube0#aug0", "cube1#aug0", "cube0#aug1"]
+    assert all(np.array_equal(s, m.uv_seams) for m, s in grown)
+    assert not np.allclose(grown[2][0].vertices, cubes[0][0].vertices)
+
+
+def test_generalization_rows(tiny_model, cubes):
+    rows, data = exp_generalization.run_generalization(tiny_model, {"cubes": [m for m, _ in cubes[2:]]},
+                                                       log=lambda *_: None)
+    assert len(rows) == 3 and rows[-1][0] == "**mean of 2**"
+    assert all(len(r) == len(exp_generalization.HEADER) for r in rows)
+    assert all(math.isfinite(v) for v in _finite_cells(rows))
+    f1 = data["cubes"]["mean_tolerant_f1"]
+    assert 0.0 <= f1 <= 1.0
+    # Tolerant F1 of the truth against itself is exactly 1.
+    m = cubes[2][0]
+    assert exp_generalization.tolerant_f1(m, m.uv_seams, m, m.uv_seams)["f1"] == 1.0
