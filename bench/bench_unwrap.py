@@ -26,12 +26,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core.cut import make_discs  # noqa: E402
 from core.distortion import distortion_report  # noqa: E402
-from core.flatten import flatten, refine  # noqa: E402
 from core.io import load_mesh  # noqa: E402
 from core.mesh import Mesh, shell_labels, vertex_graph  # noqa: E402
-from core.pack import PackOptions, pack  # noqa: E402
 from core.postprocess import PostprocessParams, merge_small_shells, postprocess_stages  # noqa: E402
 from core.skeleton import seam_eligible, skeletonize  # noqa: E402
 from core.steiner import distortion_steiner_tree  # noqa: E402
@@ -157,16 +154,15 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams):
     timing["threshold_skeleton_merge"] = t_pp
     t_dst, _ = median_s(lambda: distortion_steiner_tree(mesh, stages["merge"]), runs)
     timing["dst"] = t_dst
-    _, _, cut = make_discs(mesh, artist)
-    t_lscm, start = median_s(lambda: flatten(cut, "preview"), runs)
-    timing["lscm_preview"] = t_lscm
-
-    def slim_and_pack():
-        fr = refine(cut, start)
-        return pack(fr.uv, cut.faces, cut.shell_of_face, cut.shell_of_vertex, cut.n_shells, PackOptions())
-
-    t_sp, _ = median_s(slim_and_pack, runs)
-    timing["slim_pack"] = t_sp
+    # LSCM preview and SLIM + pack: unwrap's own stage timers, medians over the runs above and these.
+    lscm_t, slimpack_t = [], []
+    for _ in range(runs):
+        r = unwrap(mesh, artist, UnwrapOptions(quality="final"))
+        s = r.report["seconds"]
+        lscm_t.append(s["lscm"])
+        slimpack_t.append(s["slim"] + s["pack"])
+    timing["lscm_preview"] = statistics.median(lscm_t)
+    timing["slim_pack"] = statistics.median(slimpack_t)
     t_full, _ = median_s(lambda: unwrap(mesh, postprocess_stages(mesh, p, params)["dst"],
                                         UnwrapOptions(quality="final")), max(1, min(runs, 3)))
     timing["full_from_probabilities"] = t_full
