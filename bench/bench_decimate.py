@@ -36,7 +36,7 @@ CASES = [  # (label, loader, target faces)
     ("female_generic proxy", lambda: load_mesh(DATA / "makehuman/proxymeshes/female_generic.obj"), 10000),
     ("male_muscle_13290 proxy", lambda: load_mesh(DATA / "makehuman/proxymeshes/male_muscle_13290.obj"), 10000),
     ("female1605 proxy (open)", lambda: load_mesh(DATA / "makehuman/proxymeshes/female1605.obj"), 1500),
-    ("demo creature 0", lambda: demo_character(0), 3000),
+    ("demo character 0 (biped)", lambda: demo_character(0), 3000),
 ]
 
 
@@ -67,9 +67,37 @@ def sliver_share(vertices: np.ndarray, faces: np.ndarray, degrees: float = 10.0)
     return float((smallest < degrees).mean())
 
 
+def mh10000_summary(folder: Path, note: str = "") -> list[str]:
+    """Lines describing a finished MH10000 build from its manifest (times as recorded while building)."""
+    import json
+
+    manifest = json.loads((folder / "manifest.json").read_text())
+    bodies = manifest["bodies"]
+    sec = {k: np.array([b["seconds"][k] for b in bodies]) for k in ("family", "decimate", "total")}
+    t = manifest["timing"]
+    return [
+        "## MH10000 build (`graphseam dataset mh10000`, recorded in its manifest.json)",
+        "",
+        f"{len(bodies)} bodies, split " + ", ".join(f"{k} {len(v)}" for k, v in manifest["split"].items())
+        + f"; {t['workers']} worker(s), wall {t['wall_seconds_this_run'] / 60:.1f} min for the "
+        f"{t['bodies_built_this_run']} bodies built in the last run. {note}",
+        "",
+        "| seconds per body | median | 10th percentile | 90th percentile |",
+        "|---|---|---|---|",
+        *[f"| {k} | {np.median(v):.1f} | {np.percentile(v, 10):.1f} | {np.percentile(v, 90):.1f} |"
+          for k, v in sec.items()],
+        "",
+        f"Every body: {sorted({b['faces'] for b in bodies})} faces, {sorted({b['shells'] for b in bodies})} shells, "
+        f"{min(b['seam_edges'] for b in bodies)}-{max(b['seam_edges'] for b in bodies)} seam edges (from 1133), "
+        "seams checked by `seam_preservation_problems` during the build.",
+    ]
+
+
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--mh10000", help="a built MH10000 folder: add its per-body build times to the table")
+    parser.add_argument("--mh10000-note", default="", help="how that build was run (machine load, priority)")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     import fast_simplification
@@ -118,6 +146,8 @@ def main() -> int:
                                          f"{r[13]:.0f}x", f"{r[14]:.1f} / {r[15]:.1f} / {r[16]:.1f}"]) + " |")
     lines += ["", "GraphSeam's decimation is a Python loop over half-edge collapses with seam locks, link, fold "
               "and UV-flip checks; the peers are compiled and ignore seams, hence the ratio."]
+    if args.mh10000:
+        lines += ["", *mh10000_summary(Path(args.mh10000), args.mh10000_note)]
     text = "\n".join(lines) + "\n"
     print(text)
     atomic_write_text(ROOT / "bench" / "results" / "decimate.md", text)
