@@ -139,3 +139,23 @@ def test_cli_from_uv_and_seams_file(tmp_path):
                           str(tmp_path / "bad.npz"), "--out", str(tmp_path / "x.obj")],
                          cwd=ROOT, capture_output=True, text=True, timeout=180)
     assert res.returncode == 2 and "bad.npz" in res.stderr and "shape (5,)" in res.stderr
+
+
+def test_cli_model_path_runs_prediction_then_postprocess(tmp_path):
+    """Wiring only: an untrained model gives arbitrary probabilities; the map must still be valid."""
+    import torch
+    from core.checkpoint import save_model
+    from core.cli import main as cli_main
+    from core.config import FeatureConfig, ModelConfig
+    from core.io.obj import write_obj
+    from core.models import build_model
+    torch.manual_seed(0)
+    model = build_model(FeatureConfig(vertex=("position", "normal"), edge=("dihedral",)),
+                        ModelConfig(arch="gcn", hidden=8))
+    save_model(tmp_path / "m", model)
+    write_obj(tmp_path / "cube.obj", uv_cube(3))
+    code = cli_main(["unwrap", str(tmp_path / "cube.obj"), "--model", str(tmp_path / "m"), "--threshold", "0.5",
+                     "--quality", "preview", "--out", str(tmp_path / "o.obj"), "--report", str(tmp_path / "r.json")])
+    assert code == 0
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rep["flips"] == 0 and "predict" in rep["seconds"] and rep["postprocess"]["threshold"] == 0.5
