@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checkpoint import CONFIG_FILE
 from .errors import GraphSeamError
 from .io import load_mesh
 from .io.atomic import atomic_write_json
@@ -155,12 +156,12 @@ class StyleSet:
     # --- models ------------------------------------------------------------------------------------------------
 
     def models(self) -> list[ModelEntry]:
-        """Model folders (those with a checkpoint ``config.json``), oldest first."""
+        """Model folders (those with a checkpoint config file), oldest first."""
         out = []
         if not self.models_dir.is_dir():
             return out
         for d in sorted(p for p in self.models_dir.iterdir() if p.is_dir() and not p.name.startswith(".")):
-            config = d / "config.json"
+            config = d / CONFIG_FILE
             if not config.is_file():
                 continue
             try:

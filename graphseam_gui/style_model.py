@@ -141,7 +141,10 @@ class StyleSetModel(QtCore.QObject):
             outcome, model, model_dir = payload
             if outcome == "done":
                 self.doc.set_model(model, model_dir)
-                self.style_set.set_active_model(Path(model_dir).name)
+                try:
+                    self.style_set.set_active_model(Path(model_dir).name)
+                except GraphSeamError as exc:
+                    self.doc.error.emit(str(exc))
                 self.models_changed.emit()
             self._finish(outcome)
 

@@ -3,6 +3,7 @@ import json
 import numpy as np
 import pytest
 
+from core.checkpoint import CONFIG_FILE
 from core.io import load_mesh
 from core.mesh import seams_from_corner_uvs
 from core.labels import SeamLabelError, labels_for
@@ -84,7 +85,7 @@ def test_models_listing_and_active(tmp_path):
     style = StyleSet(tmp_path)
     first = style.new_model_dir()
     first.mkdir(parents=True)
-    (first / "config.json").write_text(json.dumps({"metadata": {"best": {"val_f1": 0.5}}}))
+    (first / CONFIG_FILE).write_text(json.dumps({"metadata": {"best": {"val_f1": 0.5}}}))
     (style.models_dir / "not-a-model").mkdir()
     assert [m.name for m in style.models()] == [first.name]
     assert style.models()[0].metadata == {"best": {"val_f1": 0.5}}

@@ -49,9 +49,9 @@ def tiny_settings(tiny_model_dir):
     return pipeline.SeamSettings(threshold=round(float(np.quantile(probabilities, 0.95)), 3))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def shared_window(qapp, tiny_model_dir, tiny_settings, tmp_path_factory):
-    """One main window per test module (a window costs seconds to build on 2 shared cores)."""
+    """One main window for all GUI tests (a window costs seconds to build on 2 shared cores)."""
     from graphseam_gui.main_window import MainWindow
 
     w = MainWindow(interactive=False, style_root=tmp_path_factory.mktemp("style"))
@@ -67,12 +67,8 @@ def shared_window(qapp, tiny_model_dir, tiny_settings, tmp_path_factory):
 @pytest.fixture
 def window(shared_window, tiny_model_dir, tiny_settings):
     """The main window on the demo with the tiny model, default settings, no edits, prediction shown."""
-    w = shared_window
-    w.interactive = False
-    w.errors.clear()
+    w = reset_window(shared_window, tiny_model_dir)
     doc = w.doc
-    if doc.model_dir != tiny_model_dir:
-        doc.open_model(tiny_model_dir)
     if w.mesh_key != "demo:0":
         w.open_demo()
     elif doc.undo_stack.count():  # same mesh and model: drop the edits, keep the prediction
@@ -88,6 +84,16 @@ def window(shared_window, tiny_model_dir, tiny_settings):
     doc.set_seam_source("prediction")
     doc.request_update(immediate=True)
     assert doc.wait_idle(60000)
+    return w
+
+
+def reset_window(w, tiny_model_dir):
+    """Common state: not interactive, no errors, the tiny model, view tool, nothing selected."""
+    w.interactive = False
+    w.errors.clear()
+    doc = w.doc
+    if doc.model_dir != tiny_model_dir:
+        doc.open_model(tiny_model_dir)
     return w
 
 
