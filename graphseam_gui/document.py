@@ -86,7 +86,8 @@ class Document(QtCore.QObject):
         self._debounce = QtCore.QTimer(self)
         self._debounce.setSingleShot(True)
         self._debounce.setInterval(DEBOUNCE_MS)
-        self._debounce.timeout.connect(self._start_update)
+        self._debounce.timeout.connect(self._end_quiet_interval)
+        self._pending_update = False
 
     # --- mesh and model ----------------------------------------------------------------------------------------
 
@@ -187,14 +188,27 @@ class Document(QtCore.QObject):
         self.request_update(immediate=True)
 
     def request_update(self, immediate: bool = False) -> None:
-        """Recompute seams and the UV map from the current settings (debounced unless ``immediate``)."""
+        """Recompute seams and the UV map from the current settings.
+
+        Throttled: the first request after a quiet spell starts at once; requests during the next
+        ``DEBOUNCE_MS`` are folded into one update when that interval ends, so a dragged slider updates the views
+        about every ``DEBOUNCE_MS`` and always ends on its last value.
+        """
         if self.mesh is None:
             return
         self._update_generation += 1  # anything already running is now stale
-        if immediate:
-            self._debounce.stop()
+        if immediate or not self._debounce.isActive():
+            self._pending_update = False
             self._start_update()
+            self._debounce.start()  # the quiet interval
         else:
+            self._pending_update = True
+        self._emit_idle()
+
+    def _end_quiet_interval(self) -> None:
+        if self._pending_update:
+            self._pending_update = False
+            self._start_update()
             self._debounce.start()
         self._emit_idle()
 
@@ -240,7 +254,7 @@ class Document(QtCore.QObject):
 
     @property
     def idle(self) -> bool:
-        return not (self._debounce.isActive() or self._updates.busy or self._predictions.busy)
+        return not (self._pending_update or self._updates.busy or self._predictions.busy)
 
     def _emit_idle(self) -> None:
         self.idle_changed.emit(self.idle)
