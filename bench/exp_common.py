@@ -115,6 +115,21 @@ def detection(test_set, probs: list[np.ndarray], threshold: float = 0.5) -> dict
     return out
 
 
+def best_f1_threshold(truth_list, probs_list) -> float:
+    """The threshold (an edge is a seam when its probability is >= it) with the highest F1 over the pooled edges
+    of the given meshes: chosen on validation meshes, then applied unchanged to the test meshes."""
+    truth = np.concatenate([np.asarray(t, dtype=bool) for t in truth_list])
+    prob = np.concatenate([np.asarray(p, dtype=np.float64) for p in probs_list])
+    order = np.argsort(-prob, kind="stable")
+    p_sorted, t_sorted = prob[order], truth[order]
+    tp = np.cumsum(t_sorted)
+    fp = np.cumsum(~t_sorted)
+    last = np.r_[p_sorted[1:] != p_sorted[:-1], True]
+    tp, fp, thr = tp[last], fp[last], p_sorted[last]
+    f1 = 2 * tp / (tp + fp + truth.sum())
+    return float(thr[int(np.argmax(f1))])
+
+
 def beats_paper(r: dict) -> bool:
     """FPR no higher, TPR and accuracy no lower than the paper's best (fractions)."""
     return r["fpr"] <= PAPER_BEST["fpr"] and r["tpr"] >= PAPER_BEST["tpr"] and r["accuracy"] >= PAPER_BEST["accuracy"]

@@ -105,7 +105,7 @@ def main() -> None:
     ap.add_argument("--arch", default="fast", help="Table 1 model (trained here with a budget if not cached)")
     ap.add_argument("--budget", type=float, default=150.0)
     args = ap.parse_args()
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
     splits = load_mh10000(args.data)
     config = config_for(args.arch, args.budget)

@@ -60,14 +60,14 @@ def _row(name, model_facts, test_set, det) -> list:
 
 
 def random_splits(pool: list, n_val: int, n_test: int, arch: str, budget: float, n_splits: int = 5,
-                  max_epochs: int = 1000, log=print) -> tuple[list, dict]:
+                  max_epochs: int = 1000, n_train: int | None = None, log=print) -> tuple[list, dict]:
     """One model per seeded re-split of ``pool``; rows per split plus the mean +- std row."""
     rows, dets, facts_all = [], [], []
     for s in range(n_splits):
         order = np.random.default_rng([2026, s]).permutation(len(pool))
         val = [pool[i] for i in order[:n_val]]
         test = [pool[i] for i in order[n_val:n_val + n_test]]
-        train = [pool[i] for i in order[n_val + n_test:]]
+        train = [pool[i] for i in order[n_val + n_test:]][:n_train]
         model, facts = train_timed(train, val, config_for(arch, budget, max_epochs=max_epochs, seed=s))
         det = detection(test, probabilities(model, test))
         dets.append(det)
@@ -86,9 +86,10 @@ def random_splits(pool: list, n_val: int, n_test: int, arch: str, budget: float,
 
 
 def augmentation_runs(splits: dict, arch: str, budget: float, copies: int = 1, grow_from: int = 19,
-                      grow_to: int = 93, max_epochs: int = 1000, log=print) -> tuple[list, dict]:
+                      grow_to: int = 93, max_epochs: int = 1000, n_train: int | None = None,
+                      log=print) -> tuple[list, dict]:
     """Rows for the augmented dataset and for ``grow_from`` originals grown to ``grow_to``."""
-    train, val, test = splits["train"], splits["val"], splits["test"]
+    train, val, test = splits["train"][:n_train], splits["val"], splits["test"]
     rows, data = [], {}
     cfg = config_for(arch, budget, max_epochs=max_epochs)
     aug_train, aug_val = augmented(train, copies, seed=1), augmented(val, copies, seed=2)
@@ -118,17 +119,20 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=60.0, help="training seconds per model")
     ap.add_argument("--splits", type=int, default=5)
     ap.add_argument("--skip-splits", action="store_true")
+    ap.add_argument("--train", type=int, default=None,
+                    help="training bodies per split and for the augmented run (default: all)")
     args = ap.parse_args()
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
     splits = load_mh10000(args.data)
     pool = splits["train"] + splits["val"] + splits["test"]
     n_val, n_test = len(splits["val"]), len(splits["test"])
     sections, data = [], {"noise": NOISE, "arch": args.arch, "budget": args.budget}
     if not args.skip_splits:
-        rows, data["random_splits"] = random_splits(pool, n_val, n_test, args.arch, args.budget, args.splits)
+        rows, data["random_splits"] = random_splits(pool, n_val, n_test, args.arch, args.budget, args.splits,
+                                                      n_train=args.train)
         sections += ["## Five random splits", "", md_table(HEADER, rows), ""]
-    rows, data["augmentation"] = augmentation_runs(splits, args.arch, args.budget)
+    rows, data["augmentation"] = augmentation_runs(splits, args.arch, args.budget, n_train=args.train)
     sections += ["## Augmentation", "", md_table(HEADER, rows), ""]
     wall = time.perf_counter() - t0
     text = "\n".join([
@@ -137,7 +141,10 @@ def main() -> None:
         f"Data: MH10000 (`{args.data}`), {len(pool)} bodies of {pool[0][0].n_faces} faces. Model: `{args.arch}` "
         f"({'core.config.fast_default()' if args.arch == 'fast' else 'the paper settings'}) with a "
         f"{args.budget:.0f} s wall-clock training budget per model (REDUCED: the paper trains each to early "
-        "stopping); training seed = split seed. Split seeds: permutation `default_rng([2026, s])` of the pooled "
+        "stopping); training seed = split seed. "
+        f"Training bodies per split and for the augmented-dataset run: {args.train or 'all'} (REDUCED when not all: "
+        "the first ones of the split). Torch 1 thread under `nice -n 10`. Split seeds: permutation "
+        "`default_rng([2026, s])` of the pooled "
         f"bodies, {n_val} validation, {n_test} test, the rest training. Augmentation noise: {NOISE} (std in mean "
         "edge lengths, core.augment), seeds per split and body. Detection: micro figures at threshold 0.5.", "",
         *sections, f"Whole run: {wall:.0f} s.", ""])

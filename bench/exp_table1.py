@@ -20,7 +20,8 @@ import time
 
 import torch
 
-from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, artist_figures, beats_paper, bpp_app, cached_model,
+from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, artist_figures, beats_paper, best_f1_threshold,
+                        bpp_app, cached_model,
                         config_for, detection, load_mh10000, machine_note, md_table, num, pct, probabilities,
                         write_result)
 
@@ -31,18 +32,20 @@ SLOW_ARCHS = ("gat", "sage-lstm")
 NAMES = {"gcn": "GCN", "gat": "GAT", "sage-mean": "GraphSAGE mean", "sage-pool": "GraphSAGE pool",
          "sage-gcn": "GraphSAGE gcn", "sage-lstm": "GraphSAGE LSTM", "gin": "GIN", "fast": "fast default"}
 HEADER = ["model", "train meshes", "budget s", "epochs (best)", "train s", "FPR %", "TPR %", "Acc %", "F1 %",
-          "TPR % @ FPR<=0.04%", "dist BPP", "dist APP", "shells BPP", "shells APP", "min shell APP", "flips APP"]
+          "TPR % @ FPR<=0.04%", "val thr", "FPR % @val thr", "TPR % @val thr", "Acc % @val thr", "dist BPP",
+          "dist APP", "shells BPP", "shells APP", "min shell APP", "flips APP"]
 
 
 def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget: float = 150.0,
-               slow_train: int = 15, params: PostprocessParams = PostprocessParams(), models_dir=MODELS_DIR,
+               slow_train: int = 15, n_train: int | None = None, params: PostprocessParams = PostprocessParams(),
+               models_dir=MODELS_DIR,
                max_epochs: int = 1000, retrain: bool = False, log=print) -> tuple[list[list], dict]:
     """Rows of Table 1 (``HEADER`` columns, artist row last) and the raw figures per row."""
     train_all, val, test = splits["train"], splits["val"], splits["test"]
     rows, data = [], {"rows": {}, "params": params.to_dict()}
     for arch in archs:
         slow = arch in SLOW_ARCHS
-        train_set = train_all[:slow_train] if slow else train_all
+        train_set = train_all[:slow_train] if slow else train_all[:n_train]
         b = slow_budget if slow else budget
         config = config_for(arch, b, max_epochs=max_epochs)
         model, facts = cached_model(f"table1_{arch}", train_set, val, config, retrain=retrain,
@@ -50,19 +53,25 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
         t = time.perf_counter()
         probs = probabilities(model, test)
         det = detection(test, probs)
+        thr = best_f1_threshold([s for _, s in val], probabilities(model, val))
+        det_thr = detection(test, probs, thr)
         bpp, app, _ = bpp_app(test, probs, params)
         data["rows"][arch] = {"facts": facts, "detection": det, "bpp": bpp, "app": app, "budget": b,
-                              "beats_paper": beats_paper(det), "eval_seconds": time.perf_counter() - t}
+                              "beats_paper": beats_paper(det), "val_threshold": thr,
+                              "detection_at_val_threshold": det_thr,
+                              "beats_paper_at_val_threshold": beats_paper(det_thr),
+                              "eval_seconds": time.perf_counter() - t}
         budget_text = "none" if b is None else f"{b:.0f}"
         rows.append([NAMES[arch], len(train_set), budget_text, f"{facts['epochs']} ({facts['best_epoch']})",
                      f"{facts['train_seconds']:.0f}", pct(det["fpr"], 3), pct(det["tpr"]), pct(det["accuracy"]),
-                     pct(det["f1"]), pct(det["roc_tpr_at_paper_fpr"]), num(bpp["area_distortion"]),
+                     pct(det["f1"]), pct(det["roc_tpr_at_paper_fpr"]), num(thr, 3), pct(det_thr["fpr"], 3),
+                     pct(det_thr["tpr"]), pct(det_thr["accuracy"]), num(bpp["area_distortion"]),
                      num(app["area_distortion"]), num(bpp["shells"], 1), num(app["shells"], 1), app["min_shell"],
                      app["flips"]])
         log(" | ".join(str(c) for c in rows[-1]))
     art = artist_figures(test, params.min_shell_faces)
     data["artist"] = art
-    rows.append(["artist seams (same unwrap)", "", "", "", "", "0", "100", "100", "100", "",
+    rows.append(["artist seams (same unwrap)", "", "", "", "", "0", "100", "100", "100", "", "", "", "", "",
                  num(art["area_distortion"]), num(art["area_distortion"]), num(art["shells"], 1),
                  num(art["shells"], 1), art["min_shell"], art["flips"]])
     return rows, data
@@ -76,6 +85,10 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
     out.append(f"- Beat the paper's best detection (FPR <= {pct(PAPER_BEST['fpr'], 2)} %, TPR >= "
                f"{pct(PAPER_BEST['tpr'])} %, accuracy >= {pct(PAPER_BEST['accuracy'])} %) at threshold 0.5: "
                + (f"MET by {', '.join(NAMES[a] for a in best)}." if best else "MISSED by every row."))
+    best_thr = [a for a, r in data["rows"].items() if r["beats_paper_at_val_threshold"]]
+    out.append("- The same at the threshold of best validation F1 (chosen on the validation bodies, applied unchanged "
+               "to the test bodies): " + (f"MET by {', '.join(NAMES[a] for a in best_thr)}." if best_thr
+                                         else "MISSED by every row."))
     if "fast" in data["rows"]:
         d = data["rows"]["fast"]["detection"]
         out.append(f"- Fast default: FPR {pct(d['fpr'], 3)} %, TPR {pct(d['tpr'])} %, accuracy "
@@ -98,17 +111,18 @@ def main() -> None:
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--budget", type=float, default=150.0, help="training seconds per fast architecture")
     ap.add_argument("--slow-budget", type=float, default=150.0, help="training seconds for GAT / SAGE-LSTM")
+    ap.add_argument("--train", type=int, default=None, help="training meshes for the other rows (default: all)")
     ap.add_argument("--slow-train", type=int, default=15, help="training meshes for GAT / SAGE-LSTM")
     ap.add_argument("--archs", help="comma-separated (default: all)")
     ap.add_argument("--retrain", action="store_true", help="ignore models cached in bench/data/exp_models")
     ap.add_argument("--name", default="exp_table1")
     args = ap.parse_args()
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
     splits = load_mh10000(args.data)
     archs = tuple(args.archs.split(",")) if args.archs else ALL_ARCHS
     params = PostprocessParams()
-    rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, params,
+    rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, args.train, params,
                             retrain=args.retrain)
     test = splits["test"]
     n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))
@@ -123,11 +137,15 @@ def main() -> None:
         "Settings: the paper's (3 layers x 64, residual after every layer, seam weight 100, Adam lr 5e-4, patience "
         "50, features position + normal + Gaussian curvature, line graph); the fast default is "
         "`core.config.fast_default()`. REDUCED: training stops at the wall-clock budget in the 'budget s' column "
-        f"(checked after each epoch) instead of only by early stopping; GAT and GraphSAGE-LSTM train on the first "
-        f"{args.slow_train} training bodies only (a step costs seconds on 2 cores). 'epochs (best)' = epochs run "
+        f"(checked after each epoch) instead of only by early stopping; the rows train on the first "
+        f"{args.train or n_tr} training bodies (column 'train meshes'), GAT and GraphSAGE-LSTM on the first "
+        f"{args.slow_train} only (a step costs seconds on 2 shared cores). Torch runs 1 thread (2 threads measured "
+        "3-4x slower per step on these loaded cores) under `nice -n 10`. 'epochs (best)' = epochs run "
         "(epoch whose validation loss was lowest, whose weights were kept).", "",
         "Detection: micro averages over the test bodies at threshold 0.5 (FPR with 3 decimals); 'TPR @ FPR<=0.04%' "
-        "is the best ROC point whose FPR is at most the paper's best FPR. UV figures: mean over the test bodies of "
+        "is the best ROC point whose FPR is at most the paper's best FPR (an oracle threshold, for reference); "
+        "'val thr' is the threshold of best F1 on the validation bodies, and the '@val thr' columns apply it to the "
+        "test bodies (no test information used). UV figures: mean over the test bodies of "
         "`core.unwrap.unwrap(quality='final')` (LSCM + SLIM, per-shell scaled area distortion as in "
         "shared/docs/metrics.md); BPP = the thresholded seams, APP = `core.postprocess.postprocess` with "
         f"{params.to_dict()}; 'min shell' is the smallest shell in faces over the test bodies.", "",

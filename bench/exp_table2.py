@@ -113,7 +113,7 @@ def main() -> None:
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--arch", help="Table 1 model to use (default: the best by test F1)")
     args = ap.parse_args()
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
     arch = args.arch or best_arch()
     model = load_model(MODELS_DIR / f"table1_{arch}")

@@ -66,7 +66,7 @@ def test_table1_rows_and_columns(cubes):
     # The artist's cube seams: 6 square charts, no distortion to speak of.
     assert data["artist"]["shells"] == 6.0 and data["artist"]["area_distortion"] < 1e-3
     lines = exp_table1.targets_text(data, exp_table1.PostprocessParams())
-    assert len(lines) == 3 and ("MISSED" in lines[0] or "MET" in lines[0])
+    assert len(lines) == 4 and ("MISSED" in lines[0] or "MET" in lines[0])
 
 
 def test_table2_variants(cubes):
