@@ -169,6 +169,23 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams):
     return rows, timing
 
 
+def dst_effect(mesh: Mesh, params: PostprocessParams, seeds: int) -> list[list[str]]:
+    """Area distortion (final unwrap) of the seams before and after DST, over several noise seeds."""
+    rows = []
+    for seed in range(seeds):
+        p = noisy_probabilities(mesh, mesh.uv_seams, seed=seed)
+        st = postprocess_stages(mesh, p, params)
+        figs = {}
+        for name in ("threshold", "merge", "dst"):
+            r = unwrap(mesh, st[name], UnwrapOptions(quality="final"))
+            figs[name] = r.report
+        rows.append([str(seed)] + [f"{figs[k]['area_distortion']:.4f} ({figs[k]['shells']} shells, "
+                                   f"{figs[k]['added_cut_edges']} added cuts)" for k in ("threshold", "merge", "dst")]
+                    + [f"{figs['dst']['angle_distortion']:.4f} vs {figs['merge']['angle_distortion']:.4f}",
+                       "yes" if figs["dst"]["area_distortion"] < figs["merge"]["area_distortion"] else "no"])
+    return rows
+
+
 HEAD = ["map", "seam edges", "shells", "flips", "area dist.", "log-area", "angle", "L2 stretch", "sym. Dirichlet",
         "area dist. (global)", "seam length", "utilization", "added cuts", "time ms"]
 
@@ -183,6 +200,7 @@ def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--quick", action="store_true", help="only the 12.7k-face body")
+    parser.add_argument("--seeds", type=int, default=5, help="noise seeds for the DST table")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     cases = []
@@ -232,6 +250,13 @@ def main() -> int:
                       f"{t['xatlas'] / t['full_from_probabilities']:.1f}x", f"{t['pre_dst_area']:.4f}",
                       f"{t['dst_area']:.4f}"])
     lines += ["## Timings against the targets (same run, same machine)", "", table(th, trows), ""]
+    dh = ["seed", "area dist. after threshold", "after skeleton + merge (before DST)", "after DST",
+          "angle dist. DST vs before", "DST lower?"]
+    for label, mesh, t in timings:
+        rows = dst_effect(mesh, params, args.seeds)
+        wins = sum(r[-1] == "yes" for r in rows)
+        lines += [f"## DST effect on {label.split(',')[0].split(' (')[0]} ({args.seeds} noise seeds, final unwrap): "
+                  f"lower area distortion than before DST in {wins} of {len(rows)}", "", table(dh, rows), ""]
     stage_rows = []
     for label, mesh, t in timings:
         for q in ("preview", "final"):

@@ -306,7 +306,7 @@ def _flipped_shells(cut: CutMesh, uv: np.ndarray, bad_faces: np.ndarray) -> np.n
 
 
 def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
-            slim_tolerance: float = 1e-3) -> FlattenResult:
+            slim_tolerance: float = 1e-3, slim_seconds: float | None = None) -> FlattenResult:
     """Flatten every shell of ``cut``.
 
     ``quality="preview"``: LSCM, with Tutte for shells where LSCM flips a face (or that contain zero-area
@@ -354,22 +354,24 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
     start = FlattenResult(uv=uv, method=method, needs_disc=needs_disc, slim_iterations=0,
                           seconds={"lscm": time.perf_counter() - t0, "slim": 0.0})
     if quality == "final" and not needs_disc.any():
-        return refine(cut, start, slim_iterations, slim_tolerance)
+        return refine(cut, start, slim_iterations, slim_tolerance, slim_seconds)
     return start
 
 
 def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = 12,
-           slim_tolerance: float = 1e-3) -> FlattenResult:
-    """SLIM refinement of a flip-free start (shells that need a disc or hold zero-area faces are kept)."""
+           slim_tolerance: float = 1e-3, slim_seconds: float | None = None) -> FlattenResult:
+    """SLIM refinement of a flip-free start (shells that need a disc or hold zero-area faces are kept).
+    ``slim_seconds``: stop iterating once this much time has gone (None: no limit)."""
     t1 = time.perf_counter()
     degen = degenerate_faces(cut)
     has_degen = np.bincount(cut.shell_of_face, weights=degen, minlength=cut.n_shells) > 0
     ok = ~start.needs_disc & ~has_degen & ~_flipped_shells(cut, start.uv, degen)
-    uv, iters = _slim(cut, start.uv, np.flatnonzero(ok), slim_iterations, slim_tolerance, degen)
+    deadline = None if slim_seconds is None else t1 + slim_seconds
+    uv, iters = _slim(cut, start.uv, np.flatnonzero(ok), slim_iterations, slim_tolerance, degen, deadline)
     # A Tutte start is far from the optimum: give those shells more iterations in their own solve.
     far = ok & (start.method == METHOD_TUTTE)
     if far.any() and iters >= slim_iterations:
-        uv, more = _slim(cut, uv, np.flatnonzero(far), 2 * slim_iterations, slim_tolerance, degen)
+        uv, more = _slim(cut, uv, np.flatnonzero(far), 2 * slim_iterations, slim_tolerance, degen, deadline)
         iters += more
     method = start.method.copy()
     method[ok & (iters > 0)] = METHOD_SLIM
@@ -377,7 +379,8 @@ def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = 12,
                          seconds={"lscm": start.seconds["lscm"], "slim": time.perf_counter() - t1})
 
 
-def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tolerance: float, degen):
+def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tolerance: float, degen,
+          deadline: float | None = None):
     if not len(shells) or iterations <= 0:
         return uv, 0
     verts, faces, fids = _sub(cut, shells)
@@ -389,6 +392,8 @@ def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tol
     done = 0
     out = uv.copy()
     for _ in range(iterations):
+        if deadline is not None and time.perf_counter() > deadline:
+            break
         sol = np.asarray(igl.slim_solve(data, 1))[:, :2]
         done += 1
         trial = out.copy()

@@ -38,6 +38,8 @@ class UnwrapOptions:
         slim_iterations, slim_tolerance: SLIM stops after this many iterations or when the symmetric Dirichlet
             energy falls by less than ``slim_tolerance`` (relative) in one iteration.
         rotate: turn shells to their minimum-area bounding box before packing (rotations only, never mirrors).
+        slim_seconds: time limit for the SLIM iterations (None: none); the map stays flip-free whenever SLIM
+            stops.
         packer: ``"xatlas"`` (tight), ``"shelf"`` (fast, for live previews) or ``"auto"`` (shelf for
             ``preview``, xatlas for ``final``).
     """
@@ -51,6 +53,7 @@ class UnwrapOptions:
     slim_tolerance: float = 1e-3
     rotate: bool = True
     packer: str = "auto"
+    slim_seconds: float | None = None
 
     def __post_init__(self):
         if self.quality not in ("preview", "final"):
@@ -127,7 +130,7 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
     t = time.perf_counter()
     cut_seams, added, cut = make_discs(mesh, seams)
     seconds["cut"] = time.perf_counter() - t
-    fr = flatten(cut, options.quality, options.slim_iterations, options.slim_tolerance)
+    fr = flatten(cut, options.quality, options.slim_iterations, options.slim_tolerance, options.slim_seconds)
     if fr.needs_disc.any():
         # A shell with holes would not flatten without flips: cut it into a disc and flatten again.
         t = time.perf_counter()
@@ -139,7 +142,7 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
         fr2.seconds["lscm"] += fr.seconds["lscm"]
         fr = fr2
         if options.quality == "final":
-            fr = refine(cut, fr, options.slim_iterations, options.slim_tolerance)
+            fr = refine(cut, fr, options.slim_iterations, options.slim_tolerance, options.slim_seconds)
     seconds.update(fr.seconds)
     if not np.isfinite(fr.uv).all():
         raise GraphSeamError(f"{mesh.name}: flattening produced non-finite UVs")
