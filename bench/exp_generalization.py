@@ -23,6 +23,7 @@ import torch
 from exp_common import (MH10000_DIR, MODELS_DIR, SHARED_DATA, cached_model, config_for, load_mh10000,
                         machine_note, md_table, pct, write_result)
 
+from core.checkpoint import load_model
 from core.metrics import confusion, rates, tolerant_f1
 from core.postprocess import PostprocessParams, postprocess
 from core.predict import predict
@@ -103,13 +104,19 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--arch", default="fast", help="Table 1 model (trained here with a budget if not cached)")
-    ap.add_argument("--budget", type=float, default=150.0)
+    ap.add_argument("--model", help="a model folder name under bench/data/exp_models (default: table1_ARCH)")
+    ap.add_argument("--budget", type=float, default=150.0, help="training seconds when no Table 1 model exists")
     args = ap.parse_args()
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
     splits = load_mh10000(args.data)
-    config = config_for(args.arch, args.budget)
-    model, facts = cached_model(f"table1_{args.arch}", splits["train"], splits["val"], config)
+    folder = MODELS_DIR / (args.model or f"table1_{args.arch}")
+    if (folder / "model.json").is_file():
+        model = load_model(folder)
+        facts = model.metadata["exp_facts"]
+    else:
+        config = config_for(args.arch, args.budget)
+        model, facts = cached_model(f"table1_{args.arch}", splits["train"], splits["val"], config)
     groups = {"MH10000 test (same tessellation kind)": [m for m, _ in splits["test"]], **load_groups()}
     params = PostprocessParams()
     rows, data = run_generalization(model, groups, params)
@@ -121,9 +128,9 @@ def main() -> None:
     text = "\n".join([
         "# Generalization: trained on MakeHuman bodies, tested on proxies and other files", "",
         f"Machine: {machine_note()}", "",
-        f"Model: `{args.arch}` trained on MH10000's {facts['train_meshes']} training bodies (10000 faces each; "
-        f"{facts['epochs']} epochs, {facts['train_seconds']:.0f} s, the Table 1 model "
-        f"bench/data/exp_models/table1_{args.arch}). Threshold 0.5; post-processed = `core.postprocess` with "
+        f"Model: `{model.config.arch}` trained on {facts['train_meshes']} MH10000 training bodies (10000 faces each; "
+        f"{facts['epochs']} epochs, {facts['train_seconds']:.0f} s; bench/data/exp_models/{folder.name}). "
+        "Threshold 0.5; post-processed = `core.postprocess` with "
         f"{params.to_dict()}. Tolerant F1: k = {K:g} mean edge lengths (of the file itself), "
         "shared/docs/metrics.md. The proxies reuse the hm08 UV layout on a different tessellation (26-28k "
         "triangles); the decimated rows are the same proxies through `core.decimate.decimate(m, 10000, seed=0)`.",
@@ -134,7 +141,7 @@ def main() -> None:
         f"{'MET' if prox_f1 >= 0.9 else 'MISSED'}. Decimated to 10000: {dec['mean_tolerant_f1']:.3f} "
         f"(post-processed {dec['mean_tolerant_post_f1']:.3f}).", "",
         f"Whole run: {wall:.0f} s.", ""])
-    data.update({"arch": args.arch, "facts": facts, "machine": machine_note(), "wall_seconds": wall})
+    data.update({"model": folder.name, "facts": facts, "machine": machine_note(), "wall_seconds": wall})
     write_result("exp_generalization", text, data)
 
 

@@ -38,7 +38,7 @@ HEADER = ["model", "train meshes", "budget s", "epochs (best)", "train s", "FPR 
 
 def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget: float = 150.0,
                slow_train: int = 15, n_train: int | None = None, params: PostprocessParams = PostprocessParams(),
-               models_dir=MODELS_DIR,
+               models_dir=MODELS_DIR, model_prefix: str = "table1",
                max_epochs: int = 1000, retrain: bool = False, log=print) -> tuple[list[list], dict]:
     """Rows of Table 1 (``HEADER`` columns, artist row last) and the raw figures per row."""
     train_all, val, test = splits["train"], splits["val"], splits["test"]
@@ -48,7 +48,7 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
         train_set = train_all[:slow_train] if slow else train_all[:n_train]
         b = slow_budget if slow else budget
         config = config_for(arch, b, max_epochs=max_epochs)
-        model, facts = cached_model(f"table1_{arch}", train_set, val, config, retrain=retrain,
+        model, facts = cached_model(f"{model_prefix}_{arch}", train_set, val, config, retrain=retrain,
                                     models_dir=models_dir)
         t = time.perf_counter()
         probs = probabilities(model, test)
@@ -115,7 +115,8 @@ def main() -> None:
     ap.add_argument("--slow-train", type=int, default=15, help="training meshes for GAT / SAGE-LSTM")
     ap.add_argument("--archs", help="comma-separated (default: all)")
     ap.add_argument("--retrain", action="store_true", help="ignore models cached in bench/data/exp_models")
-    ap.add_argument("--name", default="exp_table1")
+    ap.add_argument("--name", default="exp_table1", help="results file name (bench/results/NAME.md)")
+    ap.add_argument("--model-prefix", default="table1", help="models are cached as bench/data/exp_models/PREFIX_ARCH")
     args = ap.parse_args()
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
@@ -123,7 +124,7 @@ def main() -> None:
     archs = tuple(args.archs.split(",")) if args.archs else ALL_ARCHS
     params = PostprocessParams()
     rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, args.train, params,
-                            retrain=args.retrain)
+                            retrain=args.retrain, model_prefix=args.model_prefix)
     test = splits["test"]
     n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))
     wall = time.perf_counter() - t0
@@ -153,8 +154,8 @@ def main() -> None:
         f"Paper's best (GraphSAGE-LSTM on CG10000): FPR {pct(PAPER_BEST['fpr'])} %, TPR {pct(PAPER_BEST['tpr'])} %, "
         f"accuracy {pct(PAPER_BEST['accuracy'])} %.", "",
         "## Targets", "", *targets_text(data, params), "",
-        f"Whole run: {wall:.0f} s (models are cached in bench/data/exp_models; a cached row reports its original "
-        "train time).", ""])
+        f"Whole run: {wall:.0f} s (models are cached in bench/data/exp_models/{args.model_prefix}_ARCH; a cached "
+        "row reports its original train time).", ""])
     data.update({"machine": machine_note(), "wall_seconds": wall, "splits": [n_tr, n_va, n_te],
                  "slow_train": args.slow_train})
     write_result(args.name, text, data)

@@ -112,11 +112,13 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--arch", help="Table 1 model to use (default: the best by test F1)")
+    ap.add_argument("--model", help="a model folder name under bench/data/exp_models (overrides --arch)")
     args = ap.parse_args()
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
-    arch = args.arch or best_arch()
-    model = load_model(MODELS_DIR / f"table1_{arch}")
+    name = args.model or f"table1_{args.arch or best_arch()}"
+    model = load_model(MODELS_DIR / name)
+    facts = model.metadata.get("exp_facts", {})
     test = load_mh10000(args.data)["test"]
     probs = probabilities(model, test)
     params = PostprocessParams()
@@ -125,8 +127,9 @@ def main() -> None:
     text = "\n".join([
         "# Table 2 on MH10000: post-processing variants", "",
         f"Machine: {machine_note()}", "",
-        f"Model: the Table 1 `{arch}` model (bench/data/exp_models/table1_{arch}, chosen as the best Table 1 row by "
-        f"test F1); its predictions on the {len(test)} MH10000 test bodies ({test[0][0].n_faces} faces each). "
+        f"Model: bench/data/exp_models/{name} (`{model.config.arch}`, {facts.get('train_meshes')} training bodies, "
+        f"{facts.get('epochs')} epochs, {facts.get('train_seconds', 0):.0f} s of training); its predictions on the "
+        f"{len(test)} MH10000 test bodies ({test[0][0].n_faces} faces each). "
         f"Post-processing parameters: {params.to_dict()}. Figures are means over the test bodies (min shell: the "
         "smallest over them; shells < min and flips: totals). Area distortion is per-shell scaled "
         "(shared/docs/metrics.md). 'seconds' = unwrap (or xatlas) time plus, where given, post-processing time, "
@@ -135,7 +138,7 @@ def main() -> None:
         "seams, and xatlas run on the mesh cut along our seams (it adds its own cuts where it needs them).", "",
         md_table(HEADER, rows), "",
         f"Whole run: {wall:.0f} s.", ""])
-    data.update({"arch": arch, "machine": machine_note(), "wall_seconds": wall})
+    data.update({"model": name, "machine": machine_note(), "wall_seconds": wall})
     write_result("exp_table2", text, data)
 
 
