@@ -401,7 +401,7 @@ class Document(QtCore.QObject):
                     out[key] = report[key]
         if self.labels is not None and self.seams is not None and self.seam_source == "prediction":
             try:
-                m = pipeline.seam_metrics(self.mesh, self.seams, self.labels)
+                m = pipeline.seam_metrics(self.seams, self.labels)
                 out.update({k: m[k] for k in ("tpr", "fpr", "f1") if k in m})
             except GraphSeamError:
                 pass

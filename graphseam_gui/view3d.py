@@ -103,6 +103,8 @@ class MeshView(QtWidgets.QWidget):
         self.edges_poly.cell_data["seam probability"][:] = values
         self.edges_poly.Modified()
         self.edges_actor.SetVisibility(probs is not None)
+        for bar in getattr(self.plotter, "scalar_bars", {}).values():
+            bar.SetVisibility(probs is not None)
         self.request_render()
 
     def on_seams(self) -> None:

@@ -1,0 +1,267 @@
+"""App responsiveness on a 10k-face mesh: slider -> seams / UV view shown, open -> prediction shown, UI stalls
+while a retrain runs. Prints a markdown table and writes bench/results/gui.md.
+
+    python bench/bench_gui.py [--runs 5] [--mesh MESH.obj]
+
+Without a display it re-runs itself under xvfb-run. Times are wall-clock from the user's action to the end of the
+render that shows its result (the render itself included; Xvfb renders with Mesa's software OpenGL). The mesh is
+the MakeHuman body decimated (seams kept) to 10000 faces when ../shared/data is present, else the demo character.
+The model is the bundled one when present, else an untrained network of the fast default architecture (the same
+work per prediction).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+TARGETS = {"slider_seams": 0.100, "slider_uv": 0.300, "open_predict": 2.0, "stall": 0.100}
+
+
+def ensure_display() -> None:
+    if os.environ.get("DISPLAY") or os.environ.get("GRAPHSEAM_BENCH_CHILD"):
+        return
+    if shutil.which("xvfb-run") is None:
+        sys.exit("bench_gui needs a display or xvfb-run")
+    os.environ["GRAPHSEAM_BENCH_CHILD"] = "1"
+    os.execvp("xvfb-run", ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", sys.executable, *sys.argv])
+
+
+def bench_mesh(tmp: Path, override: str | None):
+    from core.io import load_mesh
+    from core.io.obj import write_obj
+
+    if override:
+        return Path(override), "given"
+    base = ROOT.parent / "shared" / "data" / "makehuman" / "base" / "base.obj"
+    if base.is_file():
+        from core.decimate import decimate
+
+        body = load_mesh(base, group="body")
+        mesh = decimate(body, 10000, seed=0)
+        what = "MakeHuman body decimated to 10000 faces (seams kept)"
+    else:
+        from core.demo import demo_character
+
+        mesh = demo_character(0)
+        what = "demo character (../shared/data absent)"
+    path = tmp / "bench10k.obj"
+    write_obj(path, mesh)
+    return path, what
+
+
+def model_dir(tmp: Path):
+    from graphseam_gui import pipeline
+
+    bundled = pipeline.default_model_dir()
+    if bundled is not None:
+        return bundled, "bundled model"
+    from core.checkpoint import save_model
+    from core.config import FeatureConfig, ModelConfig
+    from core.models import build_model
+
+    path = tmp / "untrained"
+    save_model(path, build_model(FeatureConfig(), ModelConfig()))
+    return path, "untrained fast-default network (no bundled model yet)"
+
+
+class Probe:
+    """Records when the render after a seams / unwrap change finishes."""
+
+    def __init__(self, window):
+        self.window = window
+        self.seams_at = self.uv_at = self.prob_at = None
+        self._want_seams = self._want_uv = False
+        doc = window.doc
+        doc.seams_changed.connect(lambda: setattr(self, "_want_seams", True))
+        doc.unwrap_changed.connect(lambda: setattr(self, "_want_uv", True))
+        doc.probabilities_changed.connect(lambda: setattr(self, "prob_at", time.perf_counter()))
+        self._wrap(window.view3d, "_want_seams", "seams_at")
+        self._wrap(window.uv_view, "_want_uv", "uv_at")
+
+    def _wrap(self, view, flag, stamp):
+        original = view.render_now
+
+        def render_now():
+            original()
+            if getattr(self, flag):
+                setattr(self, flag, False)
+                if getattr(self, stamp) is None:
+                    setattr(self, stamp, time.perf_counter())
+
+        view.render_now = render_now
+        view._render_timer.timeout.disconnect()
+        view._render_timer.timeout.connect(render_now)
+
+    def reset(self):
+        self.seams_at = self.uv_at = self.prob_at = None
+        self._want_seams = self._want_uv = False
+
+    def wait(self, app, need_prob=False, timeout=60.0):
+        from PySide6 import QtCore
+
+        end = time.perf_counter() + timeout
+        while time.perf_counter() < end:
+            app.processEvents(QtCore.QEventLoop.AllEvents, 5)
+            if self.seams_at and self.uv_at and (self.prob_at or not need_prob):
+                if not need_prob or self.seams_at > self.prob_at:
+                    return True
+        return False
+
+
+def main() -> int:
+    ensure_display()
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--mesh")
+    parser.add_argument("--retrain-epochs", type=int, default=4)
+    args = parser.parse_args()
+
+    import numpy as np
+    from PySide6 import QtCore, QtWidgets
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_gui_"))
+    os.environ["GRAPHSEAM_HOME"] = str(tmp / "home")
+    mesh_path, mesh_what = bench_mesh(tmp, args.mesh)
+    mdir, model_what = model_dir(tmp)
+
+    from graphseam_gui.main_window import MainWindow
+
+    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication([])
+    window = MainWindow(interactive=False, style_root=tmp / "style")
+    window.show()
+    assert window.doc.open_model(mdir)
+    probe = Probe(window)
+    doc = window.doc
+
+    # --- open a 10k-face OBJ and show its prediction (warm-up first) ---
+    open_times, open_uv = [], []
+    for run in range(args.runs + 1):
+        probe.reset()
+        t0 = time.perf_counter()
+        assert window.open_path(mesh_path)
+        if not probe.wait(app, need_prob=True):
+            print("open: timed out", file=sys.stderr)
+        if run:
+            open_times.append(probe.seams_at - t0)
+            open_uv.append(probe.uv_at - t0)
+        doc.wait_idle()
+    mesh = doc.mesh
+    # a threshold that keeps about 5% of the edges (an untrained network is not calibrated)
+    probs = doc.probabilities
+    t_lo, t_hi = (float(np.quantile(probs, q)) for q in (0.94, 0.96))
+    stages = {"predict": doc.timings.get("predict")}
+
+    # --- slider changes ---
+    slider = window.controls.threshold.slider
+    seam_times, uv_times, post_t, unwrap_t = [], [], [], []
+    for run in range(2 * args.runs + 1):
+        doc.wait_idle()
+        QtCore.QThread.msleep(120)  # past the throttle's quiet interval: a fresh drag
+        app.processEvents()
+        probe.reset()
+        value = round((t_lo if run % 2 else t_hi) * slider.maximum())
+        t0 = time.perf_counter()
+        slider.setValue(value)
+        if not probe.wait(app):
+            print("slider: timed out", file=sys.stderr)
+            continue
+        if run:
+            seam_times.append(probe.seams_at - t0)
+            uv_times.append(probe.uv_at - t0)
+            post_t.append(doc.timings["postprocess"])
+            unwrap_t.append(doc.timings["unwrap"])
+    doc.wait_idle()
+
+    # --- event-loop latency while a retrain runs ---
+    def loop_gaps(seconds=None, until=None):
+        stamps = []
+        timer = QtCore.QTimer()
+        timer.setInterval(5)
+        timer.timeout.connect(lambda: stamps.append(time.perf_counter()))
+        timer.start()
+        end = time.perf_counter() + (seconds or 1e9)
+        while time.perf_counter() < end and (until is None or not until()):
+            app.processEvents(QtCore.QEventLoop.AllEvents, 5)
+        timer.stop()
+        gaps = np.diff(stamps) if len(stamps) > 1 else np.zeros(1)
+        return gaps
+
+    idle_gaps = loop_gaps(seconds=2.0)
+    window.style.add_current("bench10k")
+    window.style.train_config_overrides = {"max_epochs": args.retrain_epochs, "patience": args.retrain_epochs,
+                                           "max_seconds": None}
+    outcome = []
+    window.style.training_finished.connect(outcome.append)
+    t0 = time.perf_counter()
+    assert window.style.retrain()
+    train_gaps = loop_gaps(until=lambda: bool(outcome))
+    train_seconds = time.perf_counter() - t0
+
+    def med(xs):
+        return statistics.median(xs) if xs else float("nan")
+
+    load = os.getloadavg()
+    rows = [
+        ("slider change -> seams shown (3D view)", med(seam_times), TARGETS["slider_seams"], len(seam_times)),
+        ("slider change -> UV view shown", med(uv_times), TARGETS["slider_uv"], len(uv_times)),
+        ("open 10k-face OBJ -> prediction shown", med(open_times), TARGETS["open_predict"], len(open_times)),
+        ("max event-loop gap during retrain", float(train_gaps.max()), TARGETS["stall"], 1),
+    ]
+    lines = [
+        "# GUI responsiveness (bench/bench_gui.py)",
+        "",
+        f"Mesh: {mesh_what}: {mesh.n_faces} faces, {mesh.n_edges} edges. Model: {model_what}.",
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores shared with other engineers "
+        f"working at the same time (load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end), so "
+        "these times are pessimistic. Rendering: Xvfb + Mesa software OpenGL. "
+        f"Medians of {args.runs} runs (2x{args.runs} slider moves) after a warm-up.",
+        "",
+        "| measure | median (ms) | target (ms) | meets | runs |",
+        "|---|---:|---:|:---:|---:|",
+    ]
+    for name, value, target, n in rows:
+        lines.append(f"| {name} | {1000 * value:.0f} | {1000 * target:.0f} | {'yes' if value <= target else 'NO'} "
+                     f"| {n} |")
+    lines += [
+        "",
+        "Stage times inside those (medians, ms): "
+        f"predict {1000 * (stages['predict'] or float('nan')):.0f}, postprocess {1000 * med(post_t):.0f}, "
+        f"unwrap (preview) {1000 * med(unwrap_t):.0f}.",
+        f"Open -> UV view shown: median {1000 * med(open_uv):.0f} ms.",
+        f"Event loop (5 ms timer): idle max gap {1000 * idle_gaps.max():.0f} ms; during a {args.retrain_epochs}-epoch "
+        f"retrain ({train_seconds:.1f} s, outcome {outcome[0] if outcome else '?'}) max gap "
+        f"{1000 * train_gaps.max():.0f} ms, 99th percentile {1000 * np.quantile(train_gaps, 0.99):.0f} ms.",
+        "The postprocess stage is the interim threshold-only stand-in until core.postprocess lands"
+        if _interim_postprocess() else "Postprocess: core.postprocess (threshold, skeleton, small shells, DST).",
+    ]
+    text = "\n".join(lines) + "\n"
+    print(text)
+    out = ROOT / "bench" / "results" / "gui.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    window.close()
+    shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
+def _interim_postprocess() -> bool:
+    try:
+        import core.postprocess  # noqa: F401
+        return False
+    except ModuleNotFoundError:
+        return True
+
+
+if __name__ == "__main__":
+    sys.exit(main())
