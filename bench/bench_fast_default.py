@@ -52,9 +52,13 @@ def main() -> None:
     ap.add_argument("--candidates", help="comma-separated names (default: all)")
     ap.add_argument("--train", type=int, default=20)
     ap.add_argument("--out", default="fast_default")
+    ap.add_argument("--curve", help="comma-separated training budgets in seconds for the chosen recipe, e.g. "
+                                    "30,60,120,240: one full training run per budget, scored on the test bodies")
     args = ap.parse_args()
     torch.set_num_threads(2)
     names = args.candidates.split(",") if args.candidates else list(CANDIDATES)
+    if args.curve:
+        names = []
     train_set, val_set, test_set = body_split(args.train, 2, 4)
     mesh_10k = ten_k_face_mesh()
     rows, curves = [], {}
@@ -98,12 +102,45 @@ def main() -> None:
                      f"{c.seam_weight:g} | {c.batch_meshes} | {epochs} | {wall / max(epochs, 1):.1f} | "
                      f"{pct(q['tpr'])} | {pct(q['fpr'])} | {pct(q['f1'])} | {pct(q['roc_tpr'])} | {cold:.0f} | "
                      f"{warm:.0f} | {verdict} |")
+    if args.curve:
+        lines = curve_lines(args, train_set, val_set, test_set, mesh_10k)
     lines += ["", "## Quality versus training time (validation bodies, threshold 0.5)", ""]
     for name, pts in curves.items():
         lines.append(f"**{name}**: " + "; ".join(f"{s:.0f} s: TPR {pct(tpr)} / FPR {pct(fpr)} / F1 {pct(f1)}"
                                                 for s, tpr, fpr, f1 in pts))
         lines.append("")
     write_table(args.out, "\n".join(lines) + "\n")
+
+
+def curve_lines(args, train_set, val_set, test_set, mesh_10k) -> list[str]:
+    """One full run of ``fast_default()`` per budget: the quality a user gets for a given training time."""
+    from dataclasses import replace
+
+    chosen = fast_default()
+    feats = "+".join(chosen.features.vertex + chosen.features.edge)
+    lines = [f"# Fast default: quality versus training time ({len(train_set)} training bodies)", "",
+             f"Machine: {machine_note()}", "",
+             f"Recipe (`core.config.fast_default()`): {chosen.model.arch} -> {chosen.model.hidden}x"
+             f"{chosen.model.layers}, features {feats}, lr {chosen.lr:g}, seam weight {chosen.seam_weight:g}, "
+             f"{chosen.batch_meshes} mesh(es) per step. Each row is a separate seeded training run stopped by "
+             "its wall-clock budget (epoch selected on 2 validation bodies), scored on 4 held-out test bodies; "
+             "'best TPR @ FPR<=0.1%' is the best ROC point over all test edges. Target: TPR >= 99% at FPR <= 0.1% "
+             "within 120 s on 20 bodies.", "",
+             "| budget s | epochs | best epoch | test TPR % | test FPR % | test F1 % | best TPR % @ FPR<=0.1% "
+             "| threshold there | target |", "|---|---|---|---|---|---|---|---|---|"]
+    for budget in [float(b) for b in args.curve.split(",")]:
+        result = train(train_set, val_set, replace(chosen, max_seconds=budget, max_epochs=10_000))
+        q = evaluate(result.model, test_set)
+        ok = q["roc_tpr"] >= 0.99 and budget <= 120
+        lines.append(f"| {budget:.0f} | {len(result.history)} | {result.best_epoch} | {pct(q['tpr'])} | "
+                     f"{pct(q['fpr'])} | {pct(q['f1'])} | {pct(q['roc_tpr'])} | {q['roc_threshold']:.3f} | "
+                     f"{'met' if ok else 'missed'} |")
+        print(lines[-1], flush=True)
+    cold, warm = inference_ms(result.model, mesh_10k)
+    lines += ["", f"Inference of the last model on the base body decimated to {mesh_10k.n_faces} faces "
+              f"({mesh_10k.n_edges} edges): {cold:.0f} ms cold (features + dual graph built), {warm:.0f} ms warm "
+              f"(cached); median of 5 after a warm-up. Target 50 ms: {'met' if cold <= 50 else 'missed'}."]
+    return lines
 
 
 if __name__ == "__main__":

@@ -58,6 +58,9 @@ def save_model(model_dir: str | Path, model: SeamModel, extra_metadata: dict | N
     text = json.dumps(document, indent=2) + "\n"  # fails here (before touching disk) if metadata is not JSON
     model_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{model_dir.name}.new-", dir=model_dir.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; a model folder is as readable as any other
     old = None
     try:
         state = {k: v.detach().cpu().contiguous() for k, v in model.network.state_dict().items()}
