@@ -85,9 +85,15 @@ class Probe:
         doc = window.doc
         doc.seams_changed.connect(lambda: setattr(self, "_want_seams", True))
         doc.unwrap_changed.connect(lambda: setattr(self, "_want_uv", True))
-        doc.probabilities_changed.connect(lambda: setattr(self, "prob_at", time.perf_counter()))
+        doc.probabilities_changed.connect(self._on_probabilities)
         self._wrap(window.view3d, "_want_seams", "seams_at")
         self._wrap(window.uv_view, "_want_uv", "uv_at")
+
+    def _on_probabilities(self):
+        # what counts for "open -> prediction shown" is the seams render after the prediction arrived
+        self.prob_at = time.perf_counter()
+        self.seams_at = self.uv_at = None
+        self._want_seams = self._want_uv = False
 
     def _wrap(self, view, flag, stamp):
         original = view.render_now
@@ -114,8 +120,7 @@ class Probe:
         while time.perf_counter() < end:
             app.processEvents(QtCore.QEventLoop.AllEvents, 5)
             if self.seams_at and self.uv_at and (self.prob_at or not need_prob):
-                if not need_prob or self.seams_at > self.prob_at:
-                    return True
+                return True
         return False
 
 
