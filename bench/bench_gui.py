@@ -80,26 +80,34 @@ class Probe:
 
     def __init__(self, window):
         self.window = window
-        self.seams_at = self.uv_at = self.prob_at = None
-        self._want_seams = self._want_uv = False
+        self.seams_at = self.uv_at = self.prob_at = self.final_at = None
+        self._want_seams = self._want_uv = self._want_final = False
         doc = window.doc
-        doc.seams_changed.connect(lambda: setattr(self, "_want_seams", True))
+        doc.seams_changed.connect(self._on_seams)
         doc.unwrap_changed.connect(lambda: setattr(self, "_want_uv", True))
         doc.probabilities_changed.connect(self._on_probabilities)
         self._wrap(window.view3d, "_want_seams", "seams_at")
         self._wrap(window.uv_view, "_want_uv", "uv_at")
 
+    def _on_seams(self):
+        self._want_seams = True
+        self._want_final = self.window.doc.seams_final
+
     def _on_probabilities(self):
         # what counts for "open -> prediction shown" is the seams render after the prediction arrived
         self.prob_at = time.perf_counter()
-        self.seams_at = self.uv_at = None
-        self._want_seams = self._want_uv = False
+        self.seams_at = self.uv_at = self.final_at = None
+        self._want_seams = self._want_uv = self._want_final = False
 
     def _wrap(self, view, flag, stamp):
         original = view.render_now
 
         def render_now():
             original()
+            if flag == "_want_seams" and self._want_final:
+                self._want_final = False
+                if self.final_at is None:
+                    self.final_at = time.perf_counter()
             if getattr(self, flag):
                 setattr(self, flag, False)
                 if getattr(self, stamp) is None:
@@ -110,8 +118,8 @@ class Probe:
         view._render_timer.timeout.connect(render_now)
 
     def reset(self):
-        self.seams_at = self.uv_at = self.prob_at = None
-        self._want_seams = self._want_uv = False
+        self.seams_at = self.uv_at = self.prob_at = self.final_at = None
+        self._want_seams = self._want_uv = self._want_final = False
 
     def wait(self, app, need_prob=False, timeout=60.0):
         from PySide6 import QtCore
@@ -119,7 +127,7 @@ class Probe:
         end = time.perf_counter() + timeout
         while time.perf_counter() < end:
             app.processEvents(QtCore.QEventLoop.AllEvents, 5)
-            if self.seams_at and self.uv_at and (self.prob_at or not need_prob):
+            if self.seams_at and self.final_at and self.uv_at and (self.prob_at or not need_prob):
                 return True
         return False
 
@@ -169,7 +177,7 @@ def main() -> int:
 
     # --- slider changes ---
     slider = window.controls.threshold.slider
-    seam_times, uv_times, post_t, unwrap_t = [], [], [], []
+    seam_times, final_times, uv_times, post_t, unwrap_t, pre_t = [], [], [], [], [], []
     for run in range(2 * args.runs + 1):
         doc.wait_idle()
         QtCore.QThread.msleep(120)  # past the throttle's quiet interval: a fresh drag
@@ -183,8 +191,10 @@ def main() -> int:
             continue
         if run:
             seam_times.append(probe.seams_at - t0)
+            final_times.append(probe.final_at - t0)
             uv_times.append(probe.uv_at - t0)
             post_t.append(doc.timings["postprocess"])
+            pre_t.append(doc.timings.get("before DST", float("nan")))
             unwrap_t.append(doc.timings["unwrap"])
     doc.wait_idle()
 
@@ -218,7 +228,9 @@ def main() -> int:
 
     load = os.getloadavg()
     rows = [
-        ("slider change -> seams shown (3D view)", med(seam_times), TARGETS["slider_seams"], len(seam_times)),
+        ("slider change -> seams shown (3D view; before DST)", med(seam_times), TARGETS["slider_seams"],
+         len(seam_times)),
+        ("slider change -> final seams shown (after DST)", med(final_times), TARGETS["slider_uv"], len(final_times)),
         ("slider change -> UV view shown", med(uv_times), TARGETS["slider_uv"], len(uv_times)),
         ("open 10k-face OBJ -> prediction shown", med(open_times), TARGETS["open_predict"], len(open_times)),
         ("max event-loop gap during retrain", float(train_gaps.max()), TARGETS["stall"], 1),
@@ -241,14 +253,15 @@ def main() -> int:
     lines += [
         "",
         "Stage times inside those (medians, ms): "
-        f"predict {1000 * (stages['predict'] or float('nan')):.0f}, postprocess {1000 * med(post_t):.0f}, "
+        f"predict {1000 * (stages['predict'] or float('nan')):.0f}, postprocess before DST {1000 * med(pre_t):.0f}, "
+        f"postprocess with DST {1000 * med(post_t):.0f}, "
         f"unwrap (preview) {1000 * med(unwrap_t):.0f}.",
         f"Open -> UV view shown: median {1000 * med(open_uv):.0f} ms.",
         f"Event loop (5 ms timer): idle max gap {1000 * idle_gaps.max():.0f} ms; during a {args.retrain_epochs}-epoch "
         f"retrain ({train_seconds:.1f} s, outcome {outcome[0] if outcome else '?'}) max gap "
         f"{1000 * train_gaps.max():.0f} ms, 99th percentile {1000 * np.quantile(train_gaps, 0.99):.0f} ms.",
-        "The postprocess stage is the interim threshold-only stand-in until core.postprocess lands"
-        if _interim_postprocess() else "Postprocess: core.postprocess (threshold, skeleton, small shells, DST).",
+        "The app shows the seams before DST as soon as they exist (threshold, skeleton, small-shell merge) and "
+        "replaces them with the DST seams when those are done; the final-seams row has the 300 ms UV target.",
     ]
     text = "\n".join(lines) + "\n"
     print(text)
@@ -258,14 +271,6 @@ def main() -> int:
     window.close()
     shutil.rmtree(tmp, ignore_errors=True)
     return 0
-
-
-def _interim_postprocess() -> bool:
-    try:
-        import core.postprocess  # noqa: F401
-        return False
-    except ModuleNotFoundError:
-        return True
 
 
 if __name__ == "__main__":

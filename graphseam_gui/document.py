@@ -65,6 +65,7 @@ class Document(QtCore.QObject):
         self.settings = pipeline.SeamSettings()
         self.seam_source = "prediction"
         self.seams: np.ndarray | None = None
+        self.seams_final = True  # False while the shown seams still wait for the Distortion Steiner Tree
         self.shell_count = 0
         self.shell_of_face: np.ndarray | None = None
         self.unwrap_result = None
@@ -232,10 +233,11 @@ class Document(QtCore.QObject):
         if gen != self._update_generation:
             return
         if kind == "seams":
-            seams, (count, shell_of_face), seconds = payload
+            seams, (count, shell_of_face), final, seconds = payload
             if len(seams) != self.mesh.n_edges:
                 return
-            self.timings["postprocess"] = seconds
+            self.timings["postprocess" if final else "before DST"] = seconds
+            self.seams_final = final
             self.seams = seams
             self.shell_count, self.shell_of_face = count, shell_of_face
             if self.selected_shell >= count:
@@ -419,14 +421,13 @@ def _update_job(emit, mesh, source, settings):
     timer = QtCore.QElapsedTimer()
     timer.start()
     kind, values = source
-    if kind == "labels":
-        seams = values
-    elif kind == "prediction":
-        seams = pipeline.postprocess(mesh, values, settings)
+    if kind == "prediction":
+        steps = pipeline.postprocess_in_two_steps(mesh, values, settings)
     else:
-        seams = np.zeros(mesh.n_edges, dtype=bool)
-    shells = pipeline.shells(mesh, seams)
-    emit("seams", (seams, shells, timer.elapsed() / 1000.0))
+        steps = [(values if kind == "labels" else np.zeros(mesh.n_edges, dtype=bool), True)]
+    for seams, final in steps:
+        # seams before DST are shown at once; the final seams replace them when DST is done
+        emit("seams", (seams, pipeline.shells(mesh, seams), final, timer.elapsed() / 1000.0))
     timer.restart()
     result = pipeline.unwrap(mesh, seams, settings.quality)
     emit("unwrap", (result, timer.elapsed() / 1000.0))

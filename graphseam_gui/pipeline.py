@@ -7,7 +7,7 @@ Functions are plain (no Qt) so that worker threads and tests can call them direc
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -88,6 +88,18 @@ def predict(mesh: Mesh, model) -> np.ndarray:
 def postprocess(mesh: Mesh, probabilities: np.ndarray, settings: SeamSettings) -> np.ndarray:
     """Seams ``(E,)`` bool from probabilities, exactly as ``core.postprocess.postprocess`` gives them."""
     return np.asarray(core_postprocess.postprocess(mesh, probabilities, settings.postprocess_params()), dtype=bool)
+
+
+def postprocess_in_two_steps(mesh: Mesh, probabilities: np.ndarray, settings: SeamSettings):
+    """The same seams as :func:`postprocess`, as a generator: first the seams before the Distortion Steiner Tree
+    (threshold, skeleton, small shells: fast), then, when DST is on, the final seams. Lets the app show seams
+    while DST (which needs an unwrap of its own) is still running."""
+    params = settings.postprocess_params()
+    merged = np.asarray(core_postprocess.postprocess(mesh, probabilities, replace(params, dst=False)), dtype=bool)
+    yield merged, not params.dst
+    if params.dst:
+        final = core_postprocess.distortion_steiner_tree(mesh, merged, min_weight=params.dst_min_weight)
+        yield np.asarray(final, dtype=bool), True
 
 
 def unwrap(mesh: Mesh, seams: np.ndarray, quality: str = "preview"):

@@ -147,3 +147,22 @@ def test_run_app_screenshot(qapp, tmp_path, tiny_model_dir, tiny_settings, monke
     assert run_app(None, str(tiny_model_dir), str(out)) == 0
     image = QtGui.QImage(str(out))
     assert not image.isNull() and image_variance(image) > 50.0
+
+
+def test_export_uv_map_and_report(window, tmp_path):
+    import json
+
+    from core.io import load_mesh
+
+    doc = window.doc
+    set_threshold_for_some_seams(window)
+    out = tmp_path / "map.obj"
+    assert window.export_uv(out)
+    back = load_mesh(out)
+    assert np.array_equal(back.edges, doc.mesh.edges)
+    # the exported map is split at (at least) the current seams
+    assert not (doc.seams & ~back.uv_seams).any()
+    report = tmp_path / "report.json"
+    assert window.export_report(report)
+    data = json.loads(report.read_text())
+    assert data["flips"] == 0 and data["shells"] >= 1 and "tpr" in data
