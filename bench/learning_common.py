@@ -87,6 +87,28 @@ def ten_k_face_mesh():
     return Mesh(vertices=v.astype(np.float64), faces=f.astype(np.int64), name="mh_body_10k")
 
 
+def train_with_cpu_budget(train_set, val_set, config, cpu_seconds: float):
+    """Train until ``cpu_seconds`` of process CPU time are used (checked after each epoch).
+
+    The shared machine makes wall time meaningless (our process gets a fraction of the 2 cores), while the CPU time
+    the process consumes is close to what the same work costs on an idle machine. On an idle 2-core machine the
+    wall time of ``c`` CPU-seconds lies between ``c / 2`` (both cores busy all along) and ``c``.
+    Returns ``(TrainResult, cpu seconds used, wall seconds)``.
+    """
+    from core.progress import CancelToken
+    from core.training import train
+
+    token = CancelToken()
+    start_cpu, start_wall = time.process_time(), time.perf_counter()
+
+    def watch(event):
+        if time.process_time() - start_cpu >= cpu_seconds:
+            token.cancel()
+
+    result = train(train_set, val_set, config, progress=watch, cancel=token)
+    return result, time.process_time() - start_cpu, time.perf_counter() - start_wall
+
+
 def pct(x: float) -> str:
     return f"{100 * x:.2f}"
 
