@@ -368,10 +368,10 @@ def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = 12,
     ok = ~start.needs_disc & ~has_degen & ~_flipped_shells(cut, start.uv, degen)
     deadline = None if slim_seconds is None else t1 + slim_seconds
     uv, iters = _slim(cut, start.uv, np.flatnonzero(ok), slim_iterations, slim_tolerance, degen, deadline)
-    # A Tutte start is far from the optimum: give those shells more iterations in their own solve.
+    # A Tutte start is far from the optimum: give those shells as many iterations again in their own solve.
     far = ok & (start.method == METHOD_TUTTE)
     if far.any() and iters >= slim_iterations:
-        uv, more = _slim(cut, uv, np.flatnonzero(far), 2 * slim_iterations, slim_tolerance, degen, deadline)
+        uv, more = _slim(cut, uv, np.flatnonzero(far), slim_iterations, slim_tolerance, degen, deadline)
         iters += more
     method = start.method.copy()
     method[ok & (iters > 0)] = METHOD_SLIM

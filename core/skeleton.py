@@ -93,8 +93,9 @@ def polygon_topology(mesh: Mesh) -> PolygonTopology:
     edge_polygons[pe[second, 1], 1] = pe[second, 0]
     # Vertices of each polygon: unique (polygon, vertex) pairs from its faces.
     pv = np.unique(np.stack([np.repeat(poly, 3), mesh.faces.reshape(-1)], 1), axis=0)
-    splits = np.searchsorted(pv[:, 0], np.arange(1, n_p))
-    vertex_lists = [x.tolist() for x in np.split(pv[:, 1], splits)] if n_p else []
+    bounds = np.searchsorted(pv[:, 0], np.arange(n_p + 1)).tolist()
+    flat = pv[:, 1].tolist()
+    vertex_lists = [flat[bounds[i]:bounds[i + 1]] for i in range(n_p)]
     pt = PolygonTopology(polygon_of_face=poly, edge_ptr=ptr, edge_ids=pairs[:, 1].copy(),
                          edge_polygons=edge_polygons, eligible=seam_eligible(mesh), vertex_lists=vertex_lists)
     _CACHE[mesh] = pt
