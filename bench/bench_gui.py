@@ -80,8 +80,9 @@ class Probe:
 
     def __init__(self, window):
         self.window = window
-        self.seams_at = self.uv_at = self.prob_at = self.final_at = None
+        self.seams_at = self.uv_at = self.prob_at = self.final_at = self.seams_signal_at = None
         self._want_seams = self._want_uv = self._want_final = False
+        self.render_seconds: dict[str, list[float]] = {}
         doc = window.doc
         doc.seams_changed.connect(self._on_seams)
         doc.unwrap_changed.connect(lambda: setattr(self, "_want_uv", True))
@@ -90,6 +91,8 @@ class Probe:
         self._wrap(window.uv_view, "_want_uv", "uv_at")
 
     def _on_seams(self):
+        if self.seams_signal_at is None:
+            self.seams_signal_at = time.perf_counter()
         self._want_seams = True
         self._want_final = self.window.doc.seams_final
 
@@ -103,7 +106,9 @@ class Probe:
         original = view.render_now
 
         def render_now():
+            t = time.perf_counter()
             original()
+            self.render_seconds.setdefault(stamp, []).append(time.perf_counter() - t)
             if flag == "_want_seams" and self._want_final:
                 self._want_final = False
                 if self.final_at is None:
@@ -118,7 +123,7 @@ class Probe:
         view._render_timer.timeout.connect(render_now)
 
     def reset(self):
-        self.seams_at = self.uv_at = self.prob_at = self.final_at = None
+        self.seams_at = self.uv_at = self.prob_at = self.final_at = self.seams_signal_at = None
         self._want_seams = self._want_uv = self._want_final = False
 
     def wait(self, app, need_prob=False, timeout=60.0):
@@ -177,7 +182,7 @@ def main() -> int:
 
     # --- slider changes ---
     slider = window.controls.threshold.slider
-    seam_times, final_times, uv_times, post_t, unwrap_t, pre_t = [], [], [], [], [], []
+    seam_times, final_times, uv_times, post_t, unwrap_t, pre_t, signal_t = [], [], [], [], [], [], []
     for run in range(2 * args.runs + 1):
         doc.wait_idle()
         QtCore.QThread.msleep(120)  # past the throttle's quiet interval: a fresh drag
@@ -191,6 +196,7 @@ def main() -> int:
             continue
         if run:
             seam_times.append(probe.seams_at - t0)
+            signal_t.append(probe.seams_signal_at - t0)
             final_times.append(probe.final_at - t0)
             uv_times.append(probe.uv_at - t0)
             post_t.append(doc.timings["postprocess"])
@@ -227,6 +233,8 @@ def main() -> int:
         return statistics.median(xs) if xs else float("nan")
 
     load = os.getloadavg()
+    render_3d = probe.render_seconds.get("seams_at", [])
+    render_uv = probe.render_seconds.get("uv_at", [])
     rows = [
         ("slider change -> seams shown (3D view; before DST)", med(seam_times), TARGETS["slider_seams"],
          len(seam_times)),
@@ -256,7 +264,9 @@ def main() -> int:
         f"predict {1000 * (stages['predict'] or float('nan')):.0f}, postprocess before DST {1000 * med(pre_t):.0f}, "
         f"postprocess with DST {1000 * med(post_t):.0f}, "
         f"unwrap (preview) {1000 * med(unwrap_t):.0f}.",
-        f"Open -> UV view shown: median {1000 * med(open_uv):.0f} ms.",
+        f"Open -> UV view shown: median {1000 * med(open_uv):.0f} ms. Slider -> first seams reach the UI thread: "
+        f"median {1000 * med(signal_t):.0f} ms; one render of the 3D view {1000 * med(render_3d):.0f} ms, "
+        f"of the UV view {1000 * med(render_uv):.0f} ms (medians).",
         f"Event loop (5 ms timer): idle max gap {1000 * idle_gaps.max():.0f} ms; during a {args.retrain_epochs}-epoch "
         f"retrain ({train_seconds:.1f} s, outcome {outcome[0] if outcome else '?'}) max gap "
         f"{1000 * train_gaps.max():.0f} ms, 99th percentile {1000 * np.quantile(train_gaps, 0.99):.0f} ms.",

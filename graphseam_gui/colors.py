@@ -44,4 +44,4 @@ def symmetric_range(values: np.ndarray, floor: float = 0.25, quantile: float = 0
 def bar_args(title: str, fmt: str) -> dict:
     """pyvista ``scalar_bar_args``: a short vertical bar at the left edge of a view."""
     return {"title": title, "vertical": True, "position_x": 0.03, "position_y": 0.3, "width": 0.07, "height": 0.4,
-            "title_font_size": 14, "label_font_size": 12, "n_labels": 5, "fmt": fmt}
+            "title_font_size": 14, "label_font_size": 12, "n_labels": 5, "fmt": fmt, "color": "white"}

@@ -57,11 +57,12 @@ class UVView(QtWidgets.QWidget):
     def on_mesh(self) -> None:
         self.plotter.clear_actors()
         for name in list(getattr(self.plotter, "scalar_bars", {}).keys()):
-            self.plotter.remove_scalar_bar(name)
+            self.plotter.remove_scalar_bar(name, render=False)
         self.poly = self.actor = None
         square = pv.PolyData(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]]),
                              lines=np.array([5, 0, 1, 2, 3, 0]))
-        self.plotter.add_mesh(square, color="#6b6f76", line_width=1, name="unit-square", pickable=False)
+        self.plotter.add_mesh(square, color="#6b6f76", line_width=1, name="unit-square", pickable=False,
+                              render=False)
         self.request_render()
 
     def on_unwrap(self) -> None:
@@ -76,15 +77,15 @@ class UVView(QtWidgets.QWidget):
         self.poly = poly
         self.actor = self.plotter.add_mesh(
             poly, scalars="log2 area ratio", cmap="coolwarm", clim=(-limit, limit), name="uv", reset_camera=False,
-            pickable=True, scalar_bar_args=bar_args("log2 r_f", "%.2f"))
+            render=False, pickable=True, scalar_bar_args=bar_args("log2 r_f", "%.2f"))
         self.picker.InitializePickList()
         self.picker.AddPickList(self.actor)
         flipped = np.flatnonzero(np.asarray(result.flipped))
         if len(flipped):
             self.plotter.add_mesh(uv_polydata(np.asarray(result.corner_uvs)[flipped]), color=FLIP_RGB / 255.0,
-                                  name="flips", reset_camera=False, pickable=False)
+                                  name="flips", reset_camera=False, render=False, pickable=False)
         else:
-            self.plotter.remove_actor("flips")
+            self.plotter.remove_actor("flips", render=False)
         self.on_selection(render=False)
         if first:
             self.reset_view()
@@ -95,7 +96,7 @@ class UVView(QtWidgets.QWidget):
         shell = self.doc.selected_shell
         shell_of_face = self.doc.shell_of_face
         if result is None or shell < 0 or shell_of_face is None or len(result.corner_uvs) != len(shell_of_face):
-            self.plotter.remove_actor("selection")
+            self.plotter.remove_actor("selection", render=False)
         else:
             faces = np.flatnonzero(shell_of_face == shell)
             outline = uv_polydata(np.asarray(result.corner_uvs)[faces]).extract_feature_edges(
@@ -103,7 +104,7 @@ class UVView(QtWidgets.QWidget):
             if outline.n_points == 0:
                 outline = uv_polydata(np.asarray(result.corner_uvs)[faces])
             self.plotter.add_mesh(outline, color=HIGHLIGHT_RGB / 255.0, line_width=3, name="selection",
-                                  reset_camera=False, pickable=False)
+                                  reset_camera=False, render=False, pickable=False)
         if render:
             self.request_render()
 
@@ -117,8 +118,8 @@ class UVView(QtWidgets.QWidget):
         self.renders += 1
 
     def reset_view(self) -> None:
-        self.plotter.view_xy()
-        self.plotter.reset_camera()
+        self.plotter.view_xy(render=False)
+        self.plotter.reset_camera(render=False)
         self.request_render()
 
     def pick_face(self, x: float, y: float) -> int:

@@ -72,21 +72,21 @@ class MeshView(QtWidgets.QWidget):
         p.clear_actors()
         if hasattr(p, "scalar_bars"):
             for name in list(p.scalar_bars.keys()):
-                p.remove_scalar_bar(name)
+                p.remove_scalar_bar(name, render=False)
         faces = np.column_stack([np.full(mesh.n_faces, 3), mesh.faces]).ravel()
         self.surface = pv.PolyData(mesh.vertices, faces)
         self.surface.cell_data["rgb"] = face_colors(mesh.n_faces, None, -1, False)
         self.surface_actor = p.add_mesh(self.surface, scalars="rgb", rgb=True, show_edges=False,
-                                        smooth_shading=False, name="surface", reset_camera=False,
+                                        smooth_shading=False, name="surface", reset_camera=False, render=False,
                                         pickable=True)
         self.edges_poly = pv.PolyData(mesh.vertices, lines=lines_cells(mesh.edges))
         self.edges_poly.cell_data["seam probability"] = np.zeros(mesh.n_edges, dtype=np.float32)
         self.edges_actor = p.add_mesh(self.edges_poly, scalars="seam probability", cmap="viridis", clim=(0, 1),
-                                      line_width=1.5, name="edges", reset_camera=False,
+                                      line_width=1.5, name="edges", reset_camera=False, render=False,
                                       scalar_bar_args=bar_args("P(seam)", "%.1f"))
         self.seams_poly = pv.PolyData(mesh.vertices, lines=np.zeros(0, dtype=np.int64))
         self.seams_actor = p.add_mesh(self.seams_poly, color=SEAM_COLOR, line_width=5, name="seams",
-                                      reset_camera=False, render_lines_as_tubes=False)
+                                      reset_camera=False, render=False, render_lines_as_tubes=False)
         self.picker.InitializePickList()
         self.picker.AddPickList(self.edges_actor)
         self.picker.AddPickList(self.surface_actor)
@@ -134,8 +134,8 @@ class MeshView(QtWidgets.QWidget):
         self.renders += 1
 
     def reset_view(self) -> None:
-        self.plotter.view_isometric()
-        self.plotter.reset_camera()
+        self.plotter.view_isometric(render=False)
+        self.plotter.reset_camera(render=False)
         self.request_render()
 
     # --- picking -----------------------------------------------------------------------------------------------
@@ -196,7 +196,7 @@ class MeshView(QtWidgets.QWidget):
         point = self.doc.mesh.vertices[vertex]
         self.marker_actor = self.plotter.add_mesh(pv.PolyData(point[None]), color=PATH_COLOR, point_size=14,
                                                   render_points_as_spheres=True, name="path-start",
-                                                  reset_camera=False, pickable=False)
+                                                  reset_camera=False, render=False, pickable=False)
         self.request_render()
 
     def brush_at(self, x: float, y: float) -> None:
@@ -238,7 +238,7 @@ class MeshView(QtWidgets.QWidget):
 
     def clear_path(self) -> None:
         self._path_start = -1
-        self.plotter.remove_actor("path-start")
+        self.plotter.remove_actor("path-start", render=False)
         self.request_render()
 
     def close(self) -> bool:
