@@ -42,6 +42,7 @@ class _Evil:
         return (open, (self.marker, "w"))
 
 
+@pytest.mark.filterwarnings("ignore:Detected pickle protocol:UserWarning")
 def test_malicious_pickle_cannot_run_code(tmp_path, model):
     save_model(tmp_path / "m", model)
     marker = tmp_path / "pwned"
