@@ -100,6 +100,9 @@ class Document(QtCore.QObject):
         except GraphSeamError as exc:
             self.error.emit(str(exc))
             return False
+        except Exception as exc:  # a reader bug must not take the window down; say what happened
+            self.error.emit(f"{path}: could not be opened ({type(exc).__name__}: {exc})")
+            return False
         self.set_mesh(mesh, Path(path), labels)
         return True
 
@@ -134,6 +137,9 @@ class Document(QtCore.QObject):
             model = pipeline.load_model(model_dir)
         except GraphSeamError as exc:
             self.error.emit(str(exc))
+            return False
+        except Exception as exc:
+            self.error.emit(f"{model_dir}: could not load the model ({type(exc).__name__}: {exc})")
             return False
         self.set_model(model, Path(model_dir))
         return True

@@ -166,3 +166,13 @@ def test_export_uv_map_and_report(window, tmp_path):
     assert window.export_report(report)
     data = json.loads(report.read_text())
     assert data["flips"] == 0 and data["shells"] >= 1 and "tpr" in data
+
+
+def test_bad_model_folder_keeps_the_current_model(window, tmp_path):
+    doc = window.doc
+    before = doc.model
+    (tmp_path / "empty").mkdir()
+    assert not doc.open_model(tmp_path / "empty")
+    assert not doc.open_model(tmp_path / "absent")
+    assert doc.model is before and len(window.errors) == 2
+    assert "absent: model folder not found" in window.errors[1]
