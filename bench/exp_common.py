@@ -156,14 +156,18 @@ def mean_figures(rows: list[dict]) -> dict:
 
 def bpp_app(test_set, probs, params: PostprocessParams = PostprocessParams()) -> tuple[dict, dict, list]:
     """Mean UV figures before post-processing (the thresholded seams) and after (``postprocess`` with ``params``),
-    over the test meshes; also the per-mesh (bpp, app) rows."""
-    per = []
-    for (mesh, _), p in zip(test_set, probs):
+    over the test meshes; also the per-mesh (bpp, app) rows. ``app["detection"]`` holds the micro FPR/TPR/...
+    of the post-processed seams against the truth."""
+    per, counts = [], []
+    for (mesh, truth), p in zip(test_set, probs):
         stages = postprocess_stages(mesh, p, params)
         final = stages["dst" if params.dst else "merge"]
+        counts.append(confusion(truth, final))
         per.append((uv_figures(mesh, stages["threshold"], params.min_shell_faces),
                     uv_figures(mesh, final, params.min_shell_faces)))
-    return mean_figures([b for b, _ in per]), mean_figures([a for _, a in per]), per
+    app = mean_figures([a for _, a in per])
+    app["detection"] = rates(summed(counts))  # the post-processed seams against the artist's, edge by edge
+    return mean_figures([b for b, _ in per]), app, per
 
 
 def artist_figures(test_set, min_shell_faces: int = PostprocessParams().min_shell_faces) -> dict:

@@ -151,6 +151,12 @@ def main() -> None:
         "shared/docs/metrics.md); BPP = the thresholded seams, APP = `core.postprocess.postprocess` with "
         f"{params.to_dict()}; 'min shell' is the smallest shell in faces over the test bodies.", "",
         md_table(HEADER, rows), "",
+        "Seams after post-processing against the artist's, edge by edge (micro over the test bodies; the paper "
+        "reports detection before post-processing only):", "",
+        md_table(["model", "FPR %", "TPR %", "Acc %", "F1 %"],
+                 [[NAMES[a], pct(r["app"]["detection"]["fpr"], 3), pct(r["app"]["detection"]["tpr"]),
+                   pct(r["app"]["detection"]["accuracy"]), pct(r["app"]["detection"]["f1"])]
+                  for a, r in data["rows"].items()]), "",
         f"Paper's best (GraphSAGE-LSTM on CG10000): FPR {pct(PAPER_BEST['fpr'])} %, TPR {pct(PAPER_BEST['tpr'])} %, "
         f"accuracy {pct(PAPER_BEST['accuracy'])} %.", "",
         "## Targets", "", *targets_text(data, params), "",
