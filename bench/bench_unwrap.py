@@ -79,13 +79,20 @@ def noisy_probabilities(mesh: Mesh, seams: np.ndarray, seed: int = 0, noise: flo
     return np.clip(p, 0, 1) * seam_eligible(mesh)
 
 
-def median_s(fn, runs: int) -> tuple[float, object]:
+CPU: dict[str, float] = {}
+"""Median process CPU seconds of the last median_s call, by name (less sensitive to the shared cores' load)."""
+
+
+def median_s(fn, runs: int, name: str | None = None) -> tuple[float, object]:
     out = fn()
-    times = []
+    times, cpu = [], []
     for _ in range(runs):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = fn()
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    if name:
+        CPU[name] = statistics.median(cpu)
     return statistics.median(times), out
 
 
@@ -125,7 +132,7 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams):
     f = uv_map_figures(mesh, mesh.corner_uvs)
     rows.append(figures_row("artist's own UVs", f["seams"], f["shells"], f["rep"], 0.0, f["util"]))
     for q in ("preview", "final"):
-        t, r = median_s(lambda: unwrap(mesh, artist, UnwrapOptions(quality=q)), runs)
+        t, r = median_s(lambda: unwrap(mesh, artist, UnwrapOptions(quality=q)), runs, f"unwrap_{q}")
         rep = {**r.report}
         rows.append(figures_row(f"artist seams -> our unwrap ({q})", int(r.seams_used.sum()), rep["shells"], rep,
                                 t, rep["utilization"], rep["added_cut_edges"]))
@@ -142,7 +149,7 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams):
             timing["pre_dst_area"] = r.report["area_distortion"]
         if name == "dst":
             timing["dst_area"] = r.report["area_distortion"]
-    t, xa = median_s(lambda: xatlas_map(mesh), max(1, min(runs, 3)))
+    t, xa = median_s(lambda: xatlas_map(mesh), max(1, min(runs, 3)), "xatlas")
     f = uv_map_figures(mesh, xa)
     rows.append(figures_row("xatlas.parametrize", f["seams"], f["shells"], f["rep"], t, f["util"]))
     timing["xatlas"] = t
@@ -150,9 +157,9 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams):
     cand = stages["threshold"]
     t_pp, _ = median_s(lambda: merge_small_shells(
         mesh, skeletonize(mesh, (p >= params.threshold) & seam_eligible(mesh), p, params.skeleton_distance),
-        params.min_shell_faces), runs)
+        params.min_shell_faces), runs, "threshold_skeleton_merge")
     timing["threshold_skeleton_merge"] = t_pp
-    t_dst, _ = median_s(lambda: distortion_steiner_tree(mesh, stages["merge"]), runs)
+    t_dst, _ = median_s(lambda: distortion_steiner_tree(mesh, stages["merge"]), runs, "dst")
     timing["dst"] = t_dst
     # LSCM preview and SLIM + pack: unwrap's own stage timers, medians over the runs above and these.
     lscm_t, slimpack_t = [], []
@@ -164,8 +171,9 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams):
     timing["lscm_preview"] = statistics.median(lscm_t)
     timing["slim_pack"] = statistics.median(slimpack_t)
     t_full, _ = median_s(lambda: unwrap(mesh, postprocess_stages(mesh, p, params)["dst"],
-                                        UnwrapOptions(quality="final")), max(1, min(runs, 3)))
+                                        UnwrapOptions(quality="final")), max(1, min(runs, 3)), "full")
     timing["full_from_probabilities"] = t_full
+    timing["cpu"] = dict(CPU)
     return rows, timing
 
 
@@ -250,6 +258,17 @@ def main() -> int:
                       f"{t['xatlas'] / t['full_from_probabilities']:.1f}x", f"{t['pre_dst_area']:.4f}",
                       f"{t['dst_area']:.4f}"])
     lines += ["## Timings against the targets (same run, same machine)", "", table(th, trows), ""]
+    ch = ["mesh", "threshold+skeleton+merge", "DST", "our preview unwrap", "our final unwrap", "xatlas.parametrize",
+          "xatlas / our final", "xatlas / our preview", "xatlas / (postprocess + final unwrap)"]
+    crows = []
+    for label, mesh, t in timings:
+        c = t["cpu"]
+        crows.append([label.split(",")[0].split(" (")[0]] + [f"{1000 * c[k]:.0f}" for k in
+                     ("threshold_skeleton_merge", "dst", "unwrap_preview", "unwrap_final", "xatlas")]
+                     + [f"{c['xatlas'] / c['unwrap_final']:.1f}x", f"{c['xatlas'] / c['unwrap_preview']:.1f}x",
+                        f"{c['xatlas'] / c['full']:.1f}x"])
+    lines += ["Process CPU time (ms, medians of the same runs): the cores are shared, so CPU time is the fairer "
+              "speed figure; libigl, xatlas and our code all ran single-threaded here.", "", table(ch, crows), ""]
     dh = ["seed", "area dist. after threshold", "after skeleton + merge (before DST)", "after DST",
           "angle dist. DST vs before", "DST lower?"]
     for label, mesh, t in timings:
