@@ -88,14 +88,18 @@ def test_event_loop_stays_responsive_while_training(qtbot, small_window):
 
     style = small_window.style
     style.add_current("sphere")
-    style.train_config_overrides = {"max_epochs": 4, "patience": 4, "max_seconds": None}
+    style.train_config_overrides = {"max_epochs": 25, "patience": 25, "max_seconds": None}
     ticks = []
     timer = QtCore.QTimer()
     timer.setInterval(10)
     timer.timeout.connect(lambda: ticks.append(1))
     timer.start()
+    start = QtCore.QElapsedTimer()
+    start.start()
     with qtbot.waitSignal(style.training_finished, timeout=120000):
         style.retrain()
     timer.stop()
-    assert len(ticks) >= 3
+    seconds = start.elapsed() / 1000
+    # a blocked UI thread would give no ticks at all until the end; a live one ticks throughout
+    assert len(ticks) >= 3 and len(ticks) >= seconds * 2
     QtWidgets.QApplication.processEvents()
