@@ -8,6 +8,9 @@ BASE_RGB = np.array([200, 200, 205], dtype=np.uint8)
 HIGHLIGHT_RGB = np.array([255, 196, 0], dtype=np.uint8)
 FLIP_RGB = np.array([255, 0, 255], dtype=np.uint8)
 
+PROBABILITY_CMAP = ["#c8c8cd", "#9ecae1", "#4292c6", "#08519c", "#08306b"]
+"""Edge colours by seam probability: 0 blends into the grey surface, 1 is dark blue (seams themselves are red)."""
+
 # A qualitative palette for shells (light enough that seam lines stay visible over it).
 SHELL_PALETTE = np.array([
     [141, 211, 199], [255, 255, 179], [190, 186, 218], [251, 128, 114], [128, 177, 211], [253, 180, 98],

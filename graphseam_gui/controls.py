@@ -140,6 +140,7 @@ class StatsPanel(QtWidgets.QWidget):
             form.addRow(title, label)
         self.timing = QtWidgets.QLabel("")
         self.timing.setStyleSheet("color: gray")
+        self.timing.setWordWrap(True)
         form.addRow(self.timing)
         for sig in (document.seams_changed, document.unwrap_changed, document.labels_changed):
             sig.connect(self.refresh)

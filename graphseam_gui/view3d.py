@@ -9,17 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 import pyvista as pv
+from matplotlib.colors import LinearSegmentedColormap
 import vtk
 from pyvistaqt import QtInteractor
 from PySide6 import QtCore, QtWidgets
 
 from core.edits import nearest_vertex
 
-from .colors import bar_args, face_colors
+from .colors import PROBABILITY_CMAP, bar_args, face_colors
 
 SEAM_COLOR = (0.86, 0.08, 0.24)
 PATH_COLOR = (1.0, 0.55, 0.0)
 CLICK_SLOP_PX = 4
+PROBABILITY_COLORMAP = LinearSegmentedColormap.from_list("seam probability", PROBABILITY_CMAP)
 
 
 def cell_to_edge(cell_id: int, n_edges: int) -> int:
@@ -81,7 +83,8 @@ class MeshView(QtWidgets.QWidget):
                                         pickable=True)
         self.edges_poly = pv.PolyData(mesh.vertices, lines=lines_cells(mesh.edges))
         self.edges_poly.cell_data["seam probability"] = np.zeros(mesh.n_edges, dtype=np.float32)
-        self.edges_actor = p.add_mesh(self.edges_poly, scalars="seam probability", cmap="viridis", clim=(0, 1),
+        self.edges_actor = p.add_mesh(self.edges_poly, scalars="seam probability", cmap=PROBABILITY_COLORMAP,
+                                      clim=(0, 1),
                                       line_width=1.5, name="edges", reset_camera=False, render=False,
                                       scalar_bar_args=bar_args("P(seam)", "%.1f"))
         self.seams_poly = pv.PolyData(mesh.vertices, lines=np.zeros(0, dtype=np.int64))
