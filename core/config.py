@@ -160,10 +160,13 @@ def paper_default(arch: str) -> TrainConfig:
 
 
 def fast_default() -> TrainConfig:
-    """The quick-retrain recipe behind ``--arch fast`` (chosen by ``bench/bench_fast_default.py``; the evidence is
-    in ``bench/results/fast_default.md`` and ``docs/learning.md``)."""
+    """The quick-retrain recipe behind ``--arch fast``, chosen by ``bench/bench_fast_default.py`` (evidence in
+    ``bench/results/fast_default_candidates.md`` and ``docs/learning.md``): GraphSAGE-mean 3 x 64 (the cheapest
+    aggregation per epoch in ``bench/results/models.md``), the paper's vertex features plus the dihedral angle and the
+    edge length ratio, lr 5e-3 and seam weight 10 (the paper's 5e-4 / 100 needs many more epochs than a 2-minute
+    budget allows), one mesh per step, and a 120 s wall-clock budget."""
     return TrainConfig(
-        features=FeatureConfig(vertex=("position_fourier", "normal", "gaussian_curvature"),
+        features=FeatureConfig(vertex=("position", "normal", "gaussian_curvature"),
                                edge=("dihedral", "length_ratio")),
         model=ModelConfig(arch="fast", hidden=64, layers=3),
         lr=5e-3, seam_weight=10.0, patience=50, max_epochs=1000, max_seconds=120.0, batch_meshes=1)

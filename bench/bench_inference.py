@@ -1,0 +1,77 @@
+"""Inference time of ``core.predict.predict`` on a 10k-face mesh (issue 2 target: <= 50 ms on 2 cores).
+
+Measures each network shape of interest with freshly initialised weights (the cost does not depend on the weight
+values) on the MakeHuman base body decimated to about 10k faces. Reports the median of 5 runs after a warm-up:
+process CPU time with ONE torch thread (the work itself: with two threads on an oversubscribed machine the OpenMP
+threads spin while descheduled and inflate CPU time), and wall time with two threads (what a user of this shared
+machine saw). Cold = features and dual graph built in the call, warm = cached (``core.predict`` caches them per
+mesh object).
+
+    python bench/bench_inference.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import torch
+
+from learning_common import machine_note, ten_k_face_mesh, write_table
+
+from core.config import FeatureConfig, ModelConfig, fast_default
+from core.models import build_model
+from core.predict import _GRAPH_CACHE, predict
+
+SHAPES = {
+    "fast_default()": (fast_default().features, fast_default().model),
+    "sage-mean 32x3, Fourier features": (fast_default().features, ModelConfig(arch="sage-mean", hidden=32)),
+    "sage-mean 64x3, paper features": (FeatureConfig(), ModelConfig(arch="sage-mean")),
+    "gcn 64x3, paper features": (FeatureConfig(), ModelConfig(arch="gcn")),
+    "gin 64x3, paper features": (FeatureConfig(), ModelConfig(arch="gin")),
+}
+
+
+def timed(fn, runs=5):
+    fn()
+    wall, cpu = [], []
+    for _ in range(runs):
+        w, c = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - w)
+        cpu.append(time.process_time() - c)
+    return 1000 * statistics.median(wall), 1000 * statistics.median(cpu)
+
+
+def main() -> None:
+    mesh = ten_k_face_mesh()
+    rows = []
+    for name, (features, config) in SHAPES.items():
+        model = build_model(features, config)
+
+        def cold():
+            _GRAPH_CACHE.pop(mesh, None)
+            predict(mesh, model)
+
+        torch.set_num_threads(1)
+        _, cc = timed(cold)
+        _, wc = timed(lambda: predict(mesh, model))
+        torch.set_num_threads(2)
+        cw, _ = timed(cold)
+        ww, _ = timed(lambda: predict(mesh, model))
+        rows.append(f"| {name} | {cc:.0f} | {wc:.0f} | {cw:.0f} | {ww:.0f} | {'yes' if cc <= 50 else 'no'} |")
+        print(rows[-1], flush=True)
+    text = "\n".join([
+        f"# Inference on a {mesh.n_faces}-face mesh ({mesh.n_edges} edges)", "", f"Machine: {machine_note()}", "",
+        "Median of 5 after a warm-up. CPU ms: process CPU time with 1 torch thread, the load-independent measure "
+        "of the work (one idle core would take about that long; two threads can at best halve it). Wall ms: 2 "
+        "threads on this shared machine. 'cold 1-thread CPU <= 50 ms' is a sufficient check of the 50 ms target.",
+        "",
+        "| network | cold CPU ms (1 thread) | warm CPU ms (1 thread) | cold wall ms (2 threads, loaded) | "
+        "warm wall ms (2 threads, loaded) | cold 1-thread CPU <= 50 ms |",
+        "|---|---|---|---|---|---|", *rows]) + "\n"
+    write_table("inference", text)
+
+
+if __name__ == "__main__":
+    main()
