@@ -52,6 +52,8 @@ def run_stages(mesh, p, params, measure):
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--max-faces", type=int, default=1_000_000)
+    parser.add_argument("--trace-max-faces", type=int, default=300_000,
+                        help="skip the (slow) tracemalloc pass above this size")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     src = DATA / "makehuman" / "proxymeshes" / "female1605.obj"
@@ -71,6 +73,7 @@ def main() -> int:
         print(f"{mesh.n_faces} faces, {runs} run(s)...", file=sys.stderr)
         p = noisy_probabilities(mesh, mesh.uv_seams, seed=1)
         times = {k: [] for k in STAGES + ("unwrap",)}
+        cpu = []
 
         def timed(name, fn):
             t = time.perf_counter()
@@ -81,7 +84,9 @@ def main() -> int:
         if runs > 1:
             run_stages(mesh, p, params, lambda name, fn: fn())  # warm-up
         for _ in range(runs):
+            c = time.process_time()
             result = run_stages(mesh, p, params, timed)
+            cpu.append(time.process_time() - c)
             for k in UNWRAP_STAGES:
                 times[k].append(result.report["seconds"][k])
         med = {k: statistics.median(v) for k, v in times.items()}
@@ -95,12 +100,13 @@ def main() -> int:
             tracemalloc.stop()
             return out
 
-        run_stages(mesh, p, params, traced)
+        if mesh.n_faces <= args.trace_max_faces:
+            run_stages(mesh, p, params, traced)
         total = sum(med[k] for k in ("threshold", "skeleton", "merge", "dst", "unwrap"))
         rows.append([str(mesh.n_faces), str(runs)] + [f"{1000 * med[k]:.0f}" for k in STAGES]
-                    + [f"{total:.2f}", str(rep["flips"]), str(rep["shells"]), f"{rep['area_distortion']:.4f}",
+                    + [f"{total:.2f}", f"{statistics.median(cpu):.2f}", str(rep["flips"]), str(rep["shells"]), f"{rep['area_distortion']:.4f}",
                        str(rep["added_cut_edges"])])
-        mem_rows.append([str(mesh.n_faces)] + [f"{peaks[k] / 2 ** 20:.0f}" for k in
+        mem_rows.append([str(mesh.n_faces)] + [f"{peaks[k] / 2 ** 20:.0f}" if k in peaks else "-" for k in
                                                ("threshold", "skeleton", "merge", "dst", "unwrap")]
                         + [f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f}"])
     load = os.getloadavg()
@@ -116,7 +122,7 @@ def main() -> int:
         "",
         "## Time per stage (ms; median of the given runs) and end to end (s)",
         "",
-        table(["faces", "runs"] + list(STAGES) + ["end to end s", "flips", "shells", "area dist.", "added cuts"],
+        table(["faces", "runs"] + list(STAGES) + ["end to end s", "end to end CPU s", "flips", "shells", "area dist.", "added cuts"],
               rows),
         "",
         "## Peak memory per stage (MiB, tracemalloc: numpy + Python only) and process peak RSS",
