@@ -91,6 +91,7 @@ def run_table2(test_set, probs, params: PostprocessParams = PostprocessParams(),
         add("skeleton + DST, then xatlas on the shells", xatlas_figures(mesh, default["dst"], ms))
         add("xatlas alone (whole mesh)", xatlas_figures(mesh, None, ms))
         add("artist seams (same unwrap)", _ours(mesh, truth, ms))
+        add("artist seams, SLIM 60 iterations", _ours(mesh, truth, ms, long_slim))
         log(f"{mesh.name}: done")
     rows = []
     for name, figs in variants.items():

@@ -1,0 +1,65 @@
+"""Post-processing parameters chosen on MH10000's *validation* bodies (never the test bodies) for a trained model:
+a small grid over threshold and skeleton distance, with shells, smallest shell and area distortion of the final
+unwrap, beside the artist's seams through the same unwrap.
+
+Usage::
+
+    nice -n 10 python bench/exp_pp_sweep.py [--model long_fast]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from exp_common import (MH10000_DIR, MODELS_DIR, artist_figures, load_mh10000, machine_note, md_table, num,
+                        probabilities, write_result)
+
+from core.checkpoint import load_model
+from core.postprocess import PostprocessParams, postprocess
+from exp_common import mean_figures, uv_figures
+
+HEADER = ["threshold", "skeleton distance", "area distortion", "shells", "min shell", "shells < 25"]
+
+
+def sweep(pairs_, probs, thresholds=(0.3, 0.5, 0.7), distances=(2, 3, 4)) -> tuple[list, dict]:
+    rows, data = [], {}
+    for t in thresholds:
+        for d in distances:
+            params = PostprocessParams(threshold=t, skeleton_distance=d)
+            figs = mean_figures([uv_figures(m, postprocess(m, p, params), params.min_shell_faces)
+                                 for (m, _), p in zip(pairs_, probs)])
+            data[f"{t}/{d}"] = figs
+            rows.append([t, d, num(figs["area_distortion"]), num(figs["shells"], 1), figs["min_shell"],
+                         figs["small_shells"]])
+    return rows, data
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--data", default=str(MH10000_DIR))
+    ap.add_argument("--model", default="long_fast")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    val = load_mh10000(args.data)["val"]
+    model = load_model(MODELS_DIR / args.model)
+    rows, data = sweep(val, probabilities(model, val))
+    art = artist_figures(val)
+    rows.append(["artist seams", "", num(art["area_distortion"]), num(art["shells"], 1), art["min_shell"],
+                 art["small_shells"]])
+    wall = time.perf_counter() - t0
+    text = "\n".join(["# Post-processing parameters on the validation bodies", "", f"Machine: {machine_note()}", "",
+                      f"Model: bench/data/exp_models/{args.model}; the {len(val)} MH10000 validation bodies; other "
+                      "parameters at their defaults (min shell 25 faces, DST on); unwrap quality 'final'. Means "
+                      "over the bodies (min shell: smallest; shells < 25: total).", "",
+                      md_table(HEADER, rows), "", f"Whole run: {wall:.0f} s.", ""])
+    data.update({"artist": art, "machine": machine_note(), "wall_seconds": wall})
+    write_result("exp_pp_sweep", text, data)
+
+
+if __name__ == "__main__":
+    main()
