@@ -80,7 +80,9 @@ def polygon_topology(mesh: Mesh) -> PolygonTopology:
     fe = topo.face_edges
     pairs = np.stack([np.repeat(poly, 3), fe.reshape(-1)], 1)
     pairs = pairs[~diag[pairs[:, 1]]]
-    pairs = np.unique(pairs, axis=0)
+    n_e = max(topo.n_edges, 1)
+    pairs = np.unique(pairs[:, 0] * n_e + pairs[:, 1])
+    pairs = np.stack([pairs // n_e, pairs % n_e], 1)
     n_p = int(poly.max()) + 1 if n_f else 0
     ptr = np.zeros(n_p + 1, dtype=np.int64)
     np.cumsum(np.bincount(pairs[:, 0], minlength=n_p), out=ptr[1:])
@@ -92,7 +94,9 @@ def polygon_topology(mesh: Mesh) -> PolygonTopology:
     second = ~first
     edge_polygons[pe[second, 1], 1] = pe[second, 0]
     # Vertices of each polygon: unique (polygon, vertex) pairs from its faces.
-    pv = np.unique(np.stack([np.repeat(poly, 3), mesh.faces.reshape(-1)], 1), axis=0)
+    n_vk = max(mesh.n_vertices, 1)
+    pv = np.unique(np.repeat(poly, 3) * n_vk + mesh.faces.reshape(-1))
+    pv = np.stack([pv // n_vk, pv % n_vk], 1)
     bounds = np.searchsorted(pv[:, 0], np.arange(n_p + 1)).tolist()
     flat = pv[:, 1].tolist()
     vertex_lists = [flat[bounds[i]:bounds[i + 1]] for i in range(n_p)]
@@ -140,34 +144,31 @@ def skeletonize(mesh: Mesh, candidates: np.ndarray, probabilities: np.ndarray, d
     nbr_v_l = nbr_v.tolist()
     nbr_e_l = nbr_e.tolist()
     verts = np.unique(np.r_[a, b])
-    in_r = np.zeros(n_v, dtype=bool)
-    in_r[verts] = True
-    in_r_l = in_r.tolist()
-    active = cand.copy()
-    active_l = active.tolist()
-    deg = np.bincount(rows, minlength=n_v).tolist()
+    verts_l = verts.tolist()
+    # Everything below lives on the candidates only (dicts and sets), so the cost follows their number, not the
+    # mesh size.
+    in_r = set(verts_l)
+    active = set(ce.tolist())
+    deg = dict(zip(verts_l, np.bincount(rows, minlength=n_v)[verts].tolist()))
     # Polygon fill counts: active edges per polygon vs the polygon's edge count.
-    psize = np.diff(pt.edge_ptr)
-    pc = np.bincount(pt.edge_polygons[ce][pt.edge_polygons[ce] >= 0], minlength=pt.n_polygons)
-    filled = pc == psize
-    # Filled polygons around each vertex: a polygon is around v when one of its edges touches v.
+    ep = pt.edge_polygons[ce]
+    edge_poly = dict(zip(ce.tolist(), ep.tolist()))
+    touched = np.unique(ep[ep >= 0])
+    pc_arr = np.bincount(ep[ep >= 0], minlength=pt.n_polygons)[touched]
+    ps_arr = np.diff(pt.edge_ptr)[touched]
+    pc_l = dict(zip(touched.tolist(), pc_arr.tolist()))
+    psize_l = dict(zip(touched.tolist(), ps_arr.tolist()))
     poly_vertices = pt.vertex_lists
-    nfilled = np.zeros(n_v, dtype=np.int64)
-    fp = np.flatnonzero(filled)
-    if len(fp):
-        for p in fp.tolist():
-            for v in poly_vertices[p]:
-                nfilled[v] += 1
-    nfilled_l = nfilled.tolist()
-    pc_l = pc.tolist()
-    psize_l = psize.tolist()
-    edge_poly_l = pt.edge_polygons.tolist()
-    edges_l = edges.tolist()
-    dist = {int(v): 0 for v in verts.tolist()}
-    pv_l = pv.tolist()
-    heap = [(pv_l[v], v) for v in verts.tolist()]
+    # Filled polygons around each vertex: a polygon is around v when it has v as a corner.
+    nfilled_l: dict[int, int] = {}
+    for p in touched[pc_arr == ps_arr].tolist():
+        for v in poly_vertices[p]:
+            nfilled_l[v] = nfilled_l.get(v, 0) + 1
+    dist = dict.fromkeys(verts_l, 0)
+    pv_l = dict(zip(verts_l, pv[verts].tolist()))
+    heap = [(pv_l[v], v) for v in verts_l]
     heapq.heapify(heap)
-    queued = set(verts.tolist())
+    queued = set(verts_l)
 
     def neighbours(v):
         return nbr_v_l[ptr_l[v]:ptr_l[v + 1]]
@@ -213,33 +214,34 @@ def skeletonize(mesh: Mesh, candidates: np.ndarray, probabilities: np.ndarray, d
     while heap:
         _, v = heapq.heappop(heap)
         queued.discard(v)
-        if not in_r_l[v] or deg[v] - nfilled_l[v] != 1:
+        if v not in in_r or deg[v] - nfilled_l.get(v, 0) != 1:
             continue
         new = try_distance(v)
         if new is None:
             continue
         dist.update(new)
-        in_r_l[v] = False
+        in_r.discard(v)
         for k in range(ptr_l[v], ptr_l[v + 1]):
             e = nbr_e_l[k]
-            if not active_l[e]:
+            if e not in active:
                 continue
-            active_l[e] = False
+            active.discard(e)
             u = nbr_v_l[k]
             deg[u] -= 1
             deg[v] -= 1
-            for p in edge_poly_l[e]:
+            for p in edge_poly[e]:
                 if p < 0:
                     continue
                 if pc_l[p] == psize_l[p]:
                     for w in poly_vertices[p]:
                         nfilled_l[w] -= 1
                 pc_l[p] -= 1
-            if in_r_l[u] and u not in queued:
+            if u in in_r and u not in queued:
                 heapq.heappush(heap, (pv_l[u], u))
                 queued.add(u)
         # Vertices whose distance grew may free others later; nothing else changes.
-    seams = np.asarray(active_l, dtype=bool)
+    seams = np.zeros(mesh.n_edges, dtype=bool)
+    seams[np.fromiter(active, dtype=np.int64, count=len(active))] = True
     return _open_filled_polygons(pt, seams, probabilities)
 
 
