@@ -84,13 +84,15 @@ def train_timed(train_set, val_set, config: TrainConfig) -> tuple[object, dict]:
 
 
 def cached_model(name: str, train_set, val_set, config: TrainConfig, retrain: bool = False,
-                 models_dir: Path | None = MODELS_DIR):
-    """Train (or load a model this script trained before with the same config) and keep it in ``models_dir``."""
+                 models_dir: Path | None = MODELS_DIR, any_config: bool = False):
+    """Train (or load a model this script trained before with the same config) and keep it in ``models_dir``.
+    ``any_config``: load the cached model even if its training config differs from ``config`` (e.g. after
+    ``fast_default()`` changed); its own config is in its metadata."""
     folder = None if models_dir is None else Path(models_dir) / name
     if folder is not None and not retrain and (folder / "model.json").is_file():
         model = load_model(folder)
         facts = model.metadata.get("exp_facts")
-        if facts and model.metadata.get("train_config") == config.to_dict():
+        if facts and (any_config or model.metadata.get("train_config") == config.to_dict()):
             return model, dict(facts, cached=True)
     model, facts = train_timed(train_set, val_set, config)
     if folder is not None:

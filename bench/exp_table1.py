@@ -39,7 +39,8 @@ HEADER = ["model", "train meshes", "budget s", "epochs (best)", "train s", "FPR 
 def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget: float = 150.0,
                slow_train: int = 15, n_train: int | None = None, params: PostprocessParams = PostprocessParams(),
                models_dir=MODELS_DIR, model_prefix: str = "table1",
-               max_epochs: int = 1000, retrain: bool = False, log=print) -> tuple[list[list], dict]:
+               max_epochs: int = 1000, retrain: bool = False, eval_only: bool = False,
+               log=print) -> tuple[list[list], dict]:
     """Rows of Table 1 (``HEADER`` columns, artist row last) and the raw figures per row."""
     train_all, val, test = splits["train"], splits["val"], splits["test"]
     rows, data = [], {"rows": {}, "params": params.to_dict()}
@@ -49,7 +50,7 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
         b = slow_budget if slow else budget
         config = config_for(arch, b, max_epochs=max_epochs)
         model, facts = cached_model(f"{model_prefix}_{arch}", train_set, val, config, retrain=retrain,
-                                    models_dir=models_dir)
+                                    models_dir=models_dir, any_config=eval_only)
         t = time.perf_counter()
         probs = probabilities(model, test)
         det = detection(test, probs)
@@ -58,6 +59,8 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
         bpp, app, _ = bpp_app(test, probs, params)
         data["rows"][arch] = {"facts": facts, "detection": det, "bpp": bpp, "app": app, "budget": b,
                               "beats_paper": beats_paper(det), "val_threshold": thr,
+                              "features": model.features.to_dict(), "lr": model.metadata["train_config"]["lr"],
+                              "seam_weight": model.metadata["train_config"]["seam_weight"],
                               "detection_at_val_threshold": det_thr,
                               "beats_paper_at_val_threshold": beats_paper(det_thr),
                               "eval_seconds": time.perf_counter() - t}
@@ -115,6 +118,8 @@ def main() -> None:
     ap.add_argument("--slow-train", type=int, default=15, help="training meshes for GAT / SAGE-LSTM")
     ap.add_argument("--archs", help="comma-separated (default: all)")
     ap.add_argument("--retrain", action="store_true", help="ignore models cached in bench/data/exp_models")
+    ap.add_argument("--eval-only", action="store_true",
+                    help="use the cached models even where their training config differs from today's")
     ap.add_argument("--name", default="exp_table1", help="results file name (bench/results/NAME.md)")
     ap.add_argument("--model-prefix", default="table1", help="models are cached as bench/data/exp_models/PREFIX_ARCH")
     args = ap.parse_args()
@@ -124,7 +129,8 @@ def main() -> None:
     archs = tuple(args.archs.split(",")) if args.archs else ALL_ARCHS
     params = PostprocessParams()
     rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, args.train, params,
-                            retrain=args.retrain, model_prefix=args.model_prefix)
+                            retrain=args.retrain, model_prefix=args.model_prefix,
+                            eval_only=args.eval_only)
     test = splits["test"]
     n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))
     wall = time.perf_counter() - t0
@@ -151,6 +157,9 @@ def main() -> None:
         "shared/docs/metrics.md); BPP = the thresholded seams, APP = `core.postprocess.postprocess` with "
         f"{params.to_dict()}; 'min shell' is the smallest shell in faces over the test bodies.", "",
         md_table(HEADER, rows), "",
+        "As trained (from each model's metadata): "
+        + "; ".join(f"{NAMES[a]}: features {r['features']['vertex']} + {r['features']['edge']}, lr {r['lr']}, "
+                    f"seam weight {r['seam_weight']}" for a, r in data["rows"].items()) + ".", "",
         "Seams after post-processing against the artist's, edge by edge (micro over the test bodies; the paper "
         "reports detection before post-processing only):", "",
         md_table(["model", "FPR %", "TPR %", "Acc %", "F1 %"],
