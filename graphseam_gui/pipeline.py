@@ -152,8 +152,21 @@ def retrain_config(**overrides) -> TrainConfig:
 
 
 def train(train_set, val_set, config: TrainConfig, progress=None, cancel=None):
-    """``core.training.train``: returns its ``TrainResult`` (``result.cancelled`` set when cancelled)."""
-    return training.train(train_set, val_set, config, progress=progress, cancel=cancel)
+    """``core.training.train``: returns its ``TrainResult`` (``result.cancelled`` set when cancelled).
+
+    A background retrain leaves one core to the UI thread: torch's intra-op pool is capped at ``cores - 1``
+    while it runs, otherwise training saturates every core and the window stutters.
+    """
+    import os
+
+    import torch
+
+    previous = torch.get_num_threads()
+    torch.set_num_threads(max(1, min(previous, (os.cpu_count() or 2) - 1)))
+    try:
+        return training.train(train_set, val_set, config, progress=progress, cancel=cancel)
+    finally:
+        torch.set_num_threads(previous)
 
 
 def save_model(model_dir: str | Path, model, extra_metadata: dict | None = None) -> Path:
