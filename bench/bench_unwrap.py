@@ -4,10 +4,11 @@ Rows per mesh: the artist's own UVs; the artist's seams through our unwrap (prev
 after each post-processing stage (threshold, skeleton, small-shell merge, DST) through our final unwrap;
 ``xatlas.parametrize``. Then a timing table against the targets (medians of N runs after one warm-up).
 
-No trained model is in the repository yet, so "predicted" probabilities are derived from the artist seams:
-high on seams, fading over two rings of neighbours, uniform noise, and a few gaps (patches where the
-probability is scaled down) so that the raw prediction is both thick and incomplete, as a network's is.
-Writes bench/results/unwrap.md.
+"Predicted" probabilities come from a trained model with ``--model DIR`` (e.g. one trained on MakeHuman bodies);
+without one they are derived from the artist seams: high on seams, fading over two rings of neighbours, uniform
+noise, and a few gaps (patches where the probability is scaled down) so that the raw prediction is both thick and
+incomplete, as a network's is. The first mesh is the MakeHuman body decimated to 10000 faces with its seams kept
+(``core.decimate``), the "10k-face body" of the targets. Writes bench/results/unwrap.md.
 """
 
 from __future__ import annotations
@@ -33,6 +34,9 @@ from core.postprocess import PostprocessParams, merge_small_shells, postprocess_
 from core.skeleton import seam_eligible, skeletonize  # noqa: E402
 from core.steiner import distortion_steiner_tree  # noqa: E402
 from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
+from core.checkpoint import load_model  # noqa: E402
+from core.decimate import decimate  # noqa: E402
+from core.predict import predict  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 
@@ -126,7 +130,7 @@ def uv_map_figures(mesh: Mesh, corner_uvs: np.ndarray) -> dict:
     return {"rep": rep, "seams": int(seams.sum()), "shells": n, "util": float(area / box)}
 
 
-def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams):
+def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams, model=None):
     rows, timing = [], {}
     artist = mesh.uv_seams
     f = uv_map_figures(mesh, mesh.corner_uvs)
@@ -138,11 +142,11 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams):
                                 t, rep["utilization"], rep["added_cut_edges"]))
         timing[f"unwrap_{q}"] = t
         timing[f"unwrap_{q}_stages"] = r.report["seconds"]
-    p = noisy_probabilities(mesh, artist, seed=1)
+    p = noisy_probabilities(mesh, artist, seed=1) if model is None else predict(mesh, model)
     stages = postprocess_stages(mesh, p, params)
     for name, s in stages.items():
         r = unwrap(mesh, s, UnwrapOptions(quality="final"))
-        rows.append(figures_row(f"predicted (noisy) after {name}", int(r.seams_used.sum()), r.report["shells"],
+        rows.append(figures_row(f"predicted ({'model' if model is not None else 'noisy'}) after {name}", int(r.seams_used.sum()), r.report["shells"],
                                 r.report, r.report["seconds"]["total"], r.report["utilization"],
                                 r.report["added_cut_edges"]))
         if name == "merge":
@@ -207,13 +211,19 @@ def table(head, rows):
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--quick", action="store_true", help="only the 12.7k-face body")
+    parser.add_argument("--quick", action="store_true", help="only the 10k-face MakeHuman body")
     parser.add_argument("--seeds", type=int, default=5, help="noise seeds for the DST table")
+    parser.add_argument("--model", help="model folder whose predictions are the 'predicted' rows")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
+    model = load_model(args.model) if args.model else None
     cases = []
     prox = DATA / "makehuman" / "proxymeshes"
-    if (prox / "female1605.obj").exists():
+    base = DATA / "makehuman" / "base" / "base.obj"
+    if base.exists():
+        cases.append(("MakeHuman body decimated to 10000 faces (core.decimate, seams kept)",
+                      decimate(load_mesh(base, group="body"), 10000, seed=0)))
+    if (prox / "female1605.obj").exists() and not args.quick:
         cases.append(("MakeHuman female1605 proxy, midpoint-subdivided once (the ~10k-face body)",
                       midpoint_subdivide(load_mesh(prox / "female1605.obj"))))
         if not args.quick:
@@ -235,26 +245,29 @@ def main() -> int:
         f"{params.min_shell_faces} faces. Distortion figures per ../shared/docs/metrics.md (per-shell scaling; "
         "'global' scales all shells together).",
         "",
-        "No trained model is in the repository yet: 'predicted' seams come from probabilities derived from the "
-        "artist seams (high on seams, fading over two rings, uniform noise 0.25, six gaps where probabilities "
-        "are scaled by 0.3), so the raw prediction is thick and incomplete.",
+        (f"'Predicted' seams come from the model in `{args.model}` (its predictions on each mesh)." if model else
+         "'Predicted' seams come from probabilities derived from the artist seams (high on seams, fading over two "
+         "rings, uniform noise 0.25, six gaps where probabilities are scaled by 0.3), so the raw prediction is "
+         "thick and incomplete; pass --model DIR to use a trained model instead."),
         "",
     ]
     timings = []
     for label, mesh in cases:
         print(f"benchmarking {label} ({mesh.n_faces} faces)...", file=sys.stderr)
-        rows, timing = bench_mesh(label, mesh, args.runs, params)
+        rows, timing = bench_mesh(label, mesh, args.runs, params, model)
         lines += [f"## {label}: {mesh.n_faces} faces, {mesh.n_edges} edges", "", table(HEAD, rows), ""]
         timings.append((label, mesh, timing))
     th = ["mesh", "faces", "threshold+skeleton+merge ms (<=50)", "LSCM preview ms (<=100)", "DST ms (<=300)",
-          "SLIM+pack ms (<=1000)", "our final unwrap ms", "xatlas ms", "xatlas / our unwrap",
+          "SLIM+pack ms (<=1000)", "our preview unwrap ms", "our final unwrap ms", "xatlas ms",
+          "xatlas / our preview (>=5)", "xatlas / our final",
           "xatlas / (postprocess+unwrap)", "area dist. before DST", "after DST"]
     trows = []
     for label, mesh, t in timings:
         trows.append([label.split(",")[0].split(" (")[0], str(mesh.n_faces),
                       f"{1000 * t['threshold_skeleton_merge']:.0f}", f"{1000 * t['lscm_preview']:.0f}",
-                      f"{1000 * t['dst']:.0f}", f"{1000 * t['slim_pack']:.0f}", f"{1000 * t['unwrap_final']:.0f}",
-                      f"{1000 * t['xatlas']:.0f}", f"{t['xatlas'] / t['unwrap_final']:.1f}x",
+                      f"{1000 * t['dst']:.0f}", f"{1000 * t['slim_pack']:.0f}", f"{1000 * t['unwrap_preview']:.0f}",
+                      f"{1000 * t['unwrap_final']:.0f}", f"{1000 * t['xatlas']:.0f}",
+                      f"{t['xatlas'] / t['unwrap_preview']:.1f}x", f"{t['xatlas'] / t['unwrap_final']:.1f}x",
                       f"{t['xatlas'] / t['full_from_probabilities']:.1f}x", f"{t['pre_dst_area']:.4f}",
                       f"{t['dst_area']:.4f}"])
     lines += ["## Timings against the targets (same run, same machine)", "", table(th, trows), ""]
