@@ -7,7 +7,7 @@ sliders); the stages are exposed separately for the benchmarks and the app's sta
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -15,6 +15,7 @@ from .errors import GraphSeamError
 from .mesh import Mesh, shell_labels
 from .skeleton import seam_eligible, skeletonize
 from .steiner import distortion_steiner_tree
+from .versioned import from_versioned_dict, to_versioned_dict
 
 POSTPROCESS_SCHEMA_VERSION = 1
 STAGES = ("threshold", "skeleton", "merge", "dst")
@@ -47,19 +48,11 @@ class PostprocessParams:
             raise GraphSeamError(f"dst_min_weight must be in (0, 1], got {self.dst_min_weight}")
 
     def to_dict(self) -> dict:
-        return {"schema_version": POSTPROCESS_SCHEMA_VERSION, **asdict(self)}
+        return to_versioned_dict(self, POSTPROCESS_SCHEMA_VERSION)
 
     @classmethod
     def from_dict(cls, d: dict) -> "PostprocessParams":
-        d = dict(d)
-        version = d.pop("schema_version", POSTPROCESS_SCHEMA_VERSION)
-        if version != POSTPROCESS_SCHEMA_VERSION:
-            raise GraphSeamError(f"postprocess params schema_version {version} is not supported "
-                                 f"(expected {POSTPROCESS_SCHEMA_VERSION})")
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise GraphSeamError(f"unknown postprocess parameter(s): {', '.join(sorted(unknown))}")
-        return cls(**d)
+        return from_versioned_dict(cls, d, POSTPROCESS_SCHEMA_VERSION, "postprocess params")
 
 
 def check_probabilities(mesh: Mesh, probabilities) -> np.ndarray:

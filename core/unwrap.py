@@ -8,7 +8,7 @@ Stages: cut along the seams and add the fewest cuts that make each shell flatten
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from .errors import GraphSeamError, MeshError
 from .flatten import METHOD_NAMES, flatten, refine
 from .mesh import Mesh, check_edge_array
 from .pack import PackOptions, pack, shelf_pack
+from .versioned import from_versioned_dict, to_versioned_dict
 
 UNWRAP_SCHEMA_VERSION = 1
 REPORT_KEYS = ("shells", "flips", "seam_length", "area_distortion", "log_area_distortion", "angle_distortion",
@@ -68,19 +69,11 @@ class UnwrapOptions:
             raise GraphSeamError("slim_iterations must be >= 0")
 
     def to_dict(self) -> dict:
-        return {"schema_version": UNWRAP_SCHEMA_VERSION, **asdict(self)}
+        return to_versioned_dict(self, UNWRAP_SCHEMA_VERSION)
 
     @classmethod
     def from_dict(cls, d: dict) -> "UnwrapOptions":
-        d = dict(d)
-        version = d.pop("schema_version", UNWRAP_SCHEMA_VERSION)
-        if version != UNWRAP_SCHEMA_VERSION:
-            raise GraphSeamError(f"unwrap options schema_version {version} is not supported "
-                                 f"(expected {UNWRAP_SCHEMA_VERSION})")
-        unknown = set(d) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise GraphSeamError(f"unknown unwrap option(s): {', '.join(sorted(unknown))}")
-        return cls(**d)
+        return from_versioned_dict(cls, d, UNWRAP_SCHEMA_VERSION, "unwrap options")
 
 
 @dataclass(frozen=True, eq=False)

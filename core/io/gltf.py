@@ -29,6 +29,7 @@ from scipy.spatial import cKDTree
 from ..errors import MeshError, warn_repair
 from ..mesh import Mesh
 from .atomic import atomic_write_bytes
+from .files import read_mesh_bytes
 
 WELD_RELATIVE = 1e-7
 """Positions closer than this fraction of a mesh instance's bounding-box diagonal are welded into one vertex."""
@@ -335,12 +336,7 @@ def read_gltf(path: str | Path, group: str | None = None) -> Mesh:
         MeshError: unreadable or malformed file, missing buffers, bad indices, no triangles, non-finite values.
     """
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise MeshError(path, f"cannot read file ({exc.strerror or exc})") from None
-    if not raw.strip():
-        raise MeshError(path, "empty file")
+    raw = read_mesh_bytes(path)
     doc, glb_bin = _parse_container(path, raw)
     d = _Document(path, doc, glb_bin)
     try:

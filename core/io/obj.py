@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import MeshError, warn_repair
 from ..mesh import Mesh
 from .atomic import atomic_write_text
+from .files import read_mesh_bytes
 
 
 def _parse_index(token: str, count: int, path, lineno: int, what: str) -> int:
@@ -45,10 +46,7 @@ def read_obj(path: str | Path, group: str | None = None) -> Mesh:
             unknown group.
     """
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise MeshError(path, f"cannot read file ({exc.strerror or exc})") from None
+    raw = read_mesh_bytes(path, allow_empty=True)
     if b"\x00" in raw[:4096]:
         raise MeshError(path, "not a text OBJ file (binary data)")
     text = raw.decode("utf-8", errors="replace")

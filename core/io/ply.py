@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import MeshError, warn_repair
 from ..mesh import Mesh
 from .atomic import atomic_write_bytes
+from .files import read_mesh_bytes
 
 _TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2", "ushort": "u2",
@@ -205,12 +206,7 @@ def read_ply(path: str | Path) -> Mesh:
     from .obj import _triangulate
 
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise MeshError(path, f"cannot read file ({exc.strerror or exc})") from None
-    if not raw.strip():
-        raise MeshError(path, "empty file")
+    raw = read_mesh_bytes(path)
     fmt, elements, body_start = _parse_header(path, raw)
     body = raw[body_start:]
     if fmt == "ascii":
