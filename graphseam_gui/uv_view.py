@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 import pyvista as pv
-import vtk
-from pyvistaqt import QtInteractor
-from PySide6 import QtCore, QtWidgets
+from PySide6 import QtCore
 
 from .colors import FLIP_RGB, HIGHLIGHT_RGB, bar_args, log2_ratio, symmetric_range
+from .plot_view import PlotView
 
 CLICK_SLOP_PX = 4
 
@@ -26,29 +25,13 @@ def uv_polydata(corner_uvs: np.ndarray) -> pv.PolyData:
     return pv.PolyData(points, cells)
 
 
-class UVView(QtWidgets.QWidget):
+class UVView(PlotView):
     def __init__(self, document, parent=None):
-        super().__init__(parent)
-        self.doc = document
-        layout = QtWidgets.QVBoxLayout(self)
-        layout.setContentsMargins(0, 0, 0, 0)
-        self.plotter = QtInteractor(self)
-        self.plotter.set_background("#1e1f22")
+        super().__init__(document, background="#1e1f22", pick_tolerance=0.0, parent=parent)
         self.plotter.enable_image_style()  # pan and zoom, no rotation
         self.plotter.enable_parallel_projection()
-        layout.addWidget(self.plotter.interactor)
         self.poly = None
         self.actor = None
-        self.picker = vtk.vtkCellPicker()
-        self.picker.SetTolerance(0.0)
-        self.picker.PickFromListOn()
-        self._press_pos = None
-        self.plotter.interactor.installEventFilter(self)
-        self._render_timer = QtCore.QTimer(self)
-        self._render_timer.setSingleShot(True)
-        self._render_timer.setInterval(0)
-        self._render_timer.timeout.connect(self.render_now)
-        self.renders = 0
         document.mesh_changed.connect(self.on_mesh)
         document.unwrap_changed.connect(self.on_unwrap)
         document.selection_changed.connect(lambda _s: self.on_selection())
@@ -107,15 +90,6 @@ class UVView(QtWidgets.QWidget):
                                   reset_camera=False, render=False, pickable=False)
         if render:
             self.request_render()
-
-    def request_render(self) -> None:
-        """Render once when control returns to the event loop (many changes in a row cost one render)."""
-        self._render_timer.start()
-
-    def render_now(self) -> None:
-        self._render_timer.stop()
-        self.plotter.render()
-        self.renders += 1
 
     def reset_view(self) -> None:
         self.plotter.view_xy(render=False)

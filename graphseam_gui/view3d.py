@@ -10,13 +10,12 @@ from __future__ import annotations
 import numpy as np
 import pyvista as pv
 from matplotlib.colors import LinearSegmentedColormap
-import vtk
-from pyvistaqt import QtInteractor
-from PySide6 import QtCore, QtWidgets
+from PySide6 import QtCore
 
 from core.edits import nearest_vertex
 
 from .colors import PROBABILITY_CMAP, bar_args, face_colors
+from .plot_view import PlotView
 
 SEAM_COLOR = (0.86, 0.08, 0.24)
 PATH_COLOR = (1.0, 0.55, 0.0)
@@ -37,29 +36,13 @@ def lines_cells(edges: np.ndarray) -> np.ndarray:
     return out.ravel()
 
 
-class MeshView(QtWidgets.QWidget):
+class MeshView(PlotView):
     def __init__(self, document, parent=None):
-        super().__init__(parent)
-        self.doc = document
-        layout = QtWidgets.QVBoxLayout(self)
-        layout.setContentsMargins(0, 0, 0, 0)
-        self.plotter = QtInteractor(self)
-        self.plotter.set_background("#2b2d31")
-        layout.addWidget(self.plotter.interactor)
+        super().__init__(document, background="#2b2d31", pick_tolerance=0.004, parent=parent)
         self.surface = self.edges_poly = self.seams_poly = None
         self.surface_actor = self.edges_actor = self.seams_actor = self.marker_actor = None
-        self._press_pos = None
         self._path_start = -1
         self._stroking = False
-        self.picker = vtk.vtkCellPicker()
-        self.picker.SetTolerance(0.004)
-        self.picker.PickFromListOn()
-        self.plotter.interactor.installEventFilter(self)
-        self._render_timer = QtCore.QTimer(self)
-        self._render_timer.setSingleShot(True)
-        self._render_timer.setInterval(0)
-        self._render_timer.timeout.connect(self.render_now)
-        self.renders = 0
         document.mesh_changed.connect(self.on_mesh)
         document.probabilities_changed.connect(self.on_probabilities)
         document.seams_changed.connect(self.on_seams)
@@ -126,15 +109,6 @@ class MeshView(QtWidgets.QWidget):
                                                        doc.show_shells)
         self.surface.Modified()
         self.request_render()
-
-    def request_render(self) -> None:
-        """Render once when control returns to the event loop (many changes in a row cost one render)."""
-        self._render_timer.start()
-
-    def render_now(self) -> None:
-        self._render_timer.stop()
-        self.plotter.render()
-        self.renders += 1
 
     def reset_view(self) -> None:
         self.plotter.view_isometric(render=False)
