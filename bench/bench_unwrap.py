@@ -224,7 +224,7 @@ def main() -> int:
         cases.append(("MakeHuman body decimated to 10000 faces (core.decimate, seams kept)",
                       decimate(load_mesh(base, group="body"), 10000, seed=0)))
     if (prox / "female1605.obj").exists() and not args.quick:
-        cases.append(("MakeHuman female1605 proxy, midpoint-subdivided once (the ~10k-face body)",
+        cases.append(("MakeHuman female1605 proxy, midpoint-subdivided once (12.7k faces)",
                       midpoint_subdivide(load_mesh(prox / "female1605.obj"))))
         if not args.quick:
             cases.append(("MakeHuman female_generic proxy (27.7k triangles)", load_mesh(prox / "female_generic.obj")))
