@@ -14,7 +14,7 @@ import numpy as np
 
 from core import checkpoint, demo, export, labels, metrics, postprocess as core_postprocess, predict as core_predict
 from core import training, unwrap as core_unwrap
-from core.config import TrainConfig
+from core.config import TrainConfig, fast_default
 from core.errors import GraphSeamError, ModelError
 from core.io import load_mesh as core_load_mesh
 from core.io.atomic import atomic_write_json
@@ -147,8 +147,9 @@ RETRAIN_DEFAULTS = {"max_epochs": 60, "patience": 15, "max_seconds": 120.0}
 
 
 def retrain_config(**overrides) -> TrainConfig:
-    """``core.config.TrainConfig`` for the app's one-click retrain, with ``overrides``."""
-    return TrainConfig(**{**RETRAIN_DEFAULTS, **overrides})
+    """``core.config.fast_default()`` (the recipe chosen by benchmark for quick retrains), bounded by
+    :data:`RETRAIN_DEFAULTS`, with ``overrides`` on top."""
+    return replace(fast_default(), **{**RETRAIN_DEFAULTS, **overrides})
 
 
 def train(train_set, val_set, config: TrainConfig, progress=None, cancel=None):
