@@ -44,6 +44,8 @@ CANDIDATES = {
                                         seam_weight=10.0),
     "sage32-fourier-batch4": TrainConfig(features=FOURIER, model=ModelConfig(arch="sage-mean", hidden=32),
                                          lr=1e-2, seam_weight=10.0, batch_meshes=4),
+    "sage32-rich-lr1e-2": TrainConfig(features=RICH, model=ModelConfig(arch="sage-mean", hidden=32), lr=1e-2,
+                                      seam_weight=10.0),
     "fast (chosen)": fast_default(),
 }
 

@@ -59,16 +59,17 @@ def main() -> None:
         torch.set_num_threads(2)
         cw, _ = timed(cold)
         ww, _ = timed(lambda: predict(mesh, model))
-        rows.append(f"| {name} | {cc:.0f} | {wc:.0f} | {cw:.0f} | {ww:.0f} | {'yes' if cc <= 50 else 'no'} |")
+        rows.append(f"| {name} | {cc:.0f} | {wc:.0f} | {cw:.0f} | {ww:.0f} | {'yes' if cw <= 50 else 'no'} |")
         print(rows[-1], flush=True)
     text = "\n".join([
         f"# Inference on a {mesh.n_faces}-face mesh ({mesh.n_edges} edges)", "", f"Machine: {machine_note()}", "",
         "Median of 5 after a warm-up. CPU ms: process CPU time with 1 torch thread, the load-independent measure "
         "of the work (one idle core would take about that long; two threads can at best halve it). Wall ms: 2 "
-        "threads on this shared machine. 'cold 1-thread CPU <= 50 ms' is a sufficient check of the 50 ms target.",
+        "threads, the target's setting: 'cold wall <= 50 ms' (features and dual graph built inside the timing) is "
+        "the target's check, meaningful only when the load average above is low.",
         "",
-        "| network | cold CPU ms (1 thread) | warm CPU ms (1 thread) | cold wall ms (2 threads, loaded) | "
-        "warm wall ms (2 threads, loaded) | cold 1-thread CPU <= 50 ms |",
+        "| network | cold CPU ms (1 thread) | warm CPU ms (1 thread) | cold wall ms (2 threads) | "
+        "warm wall ms (2 threads) | cold wall <= 50 ms |",
         "|---|---|---|---|---|---|", *rows]) + "\n"
     write_table("inference", text)
 
