@@ -301,3 +301,42 @@ def make_discs(mesh: Mesh, seams: np.ndarray, shells: np.ndarray | None = None,
                              f"{st['boundary_loops'][s]}, genus {st['genus'][s]}); the mesh is probably "
                              "non-manifold around it")
     return seams, np.unique(np.asarray(added, dtype=np.int64)), cut
+
+
+def relief_cuts(mesh: Mesh, cut: CutMesh, shells: np.ndarray) -> np.ndarray:
+    """Source edge ids of one extra cut path per listed shell: the shortest path (along the shell's uncut edges,
+    by 3D length) from the shell's boundary to the shell vertex farthest from it.
+
+    A disc stays a disc when such a slit is cut into it, and its boundary grows where the surface is farthest
+    from any cut, which is what a shell that flattens only with folded faces lacks (e.g. a whole closed body
+    opened by a two-edge cut). Shells without a boundary or without uncut edges get nothing.
+    """
+    ct = cut.topology
+    e = ct.edges
+    n_v = len(cut.vertices)
+    lengths = np.linalg.norm(cut.vertices[e[:, 1]] - cut.vertices[e[:, 0]], axis=1)
+    keys = e[:, 0] * n_v + e[:, 1]
+    added: list[np.ndarray] = []
+    for s in np.asarray(shells, dtype=np.int64).tolist():
+        in_shell = cut.shell_of_vertex[e[:, 0]] == s
+        inner = in_shell & ~ct.boundary
+        bverts = np.unique(e[in_shell & ct.boundary])
+        if not len(bverts) or not inner.any():
+            continue
+        g = _edge_graph(n_v, e[inner], np.maximum(lengths[inner], 1e-12))
+        dist, pred = dijkstra(g, indices=bverts, min_only=True, return_predecessors=True)[:2]
+        verts = np.flatnonzero(cut.shell_of_vertex == s)
+        d = dist[verts]
+        d[~np.isfinite(d)] = -1.0
+        far = int(verts[np.argmax(d)])
+        if d.max() <= 0:
+            continue
+        path = []
+        v = far
+        while pred[v] >= 0:
+            u = int(pred[v])
+            path.append(min(u, v) * n_v + max(u, v))
+            v = u
+        cut_edges = np.searchsorted(keys, np.asarray(path, dtype=np.int64))
+        added.append(cut.edge_to_source[cut_edges])
+    return np.unique(np.concatenate(added)) if added else np.zeros(0, dtype=np.int64)

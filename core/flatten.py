@@ -305,6 +305,12 @@ def _flipped_shells(cut: CutMesh, uv: np.ndarray, bad_faces: np.ndarray) -> np.n
     return np.bincount(cut.shell_of_face, weights=bad, minlength=cut.n_shells) > 0
 
 
+def folded_shells(cut: CutMesh, uv: np.ndarray) -> np.ndarray:
+    """``(n_shells,)`` bool: shells of ``uv`` (per cut vertex) with a folded or (numerically) zero-area face,
+    zero-area 3D faces excepted."""
+    return _flipped_shells(cut, uv, degenerate_faces(cut))
+
+
 def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
             slim_tolerance: float = 1e-3, slim_seconds: float | None = None) -> FlattenResult:
     """Flatten every shell of ``cut``.

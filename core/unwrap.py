@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cut import cut_mesh, effective_seams, make_discs
+from .cut import cut_mesh, effective_seams, make_discs, relief_cuts
 from .distortion import FIGURES, distortion_report, face_distortion, seam_length, shell_figures
 from .errors import GraphSeamError, MeshError
-from .flatten import METHOD_NAMES, flatten, refine
+from .flatten import METHOD_NAMES, flatten, folded_shells, refine
 from .mesh import Mesh, check_edge_array
 from .pack import PackOptions, pack, shelf_pack
 from .versioned import from_versioned_dict, to_versioned_dict
@@ -24,6 +24,9 @@ UNWRAP_SCHEMA_VERSION = 1
 REPORT_KEYS = ("shells", "flips", "seam_length", "area_distortion", "log_area_distortion", "angle_distortion",
                "l2_stretch", "symmetric_dirichlet", "utilization", "added_cut_edges", "seconds")
 
+
+RELIEF_ROUNDS = 4
+"""At most this many rounds of relief cuts for shells that flatten only with folded faces."""
 
 @dataclass(frozen=True)
 class UnwrapOptions:
@@ -136,6 +139,24 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
         fr = fr2
         if options.quality == "final":
             fr = refine(cut, fr, options.slim_iterations, options.slim_tolerance, options.slim_seconds)
+    for _ in range(RELIEF_ROUNDS):
+        # A shell that is a disc but still folds (a closed body opened by a two-edge cut, say) gets a slit from
+        # its boundary to its farthest point, and every shell is flattened again.
+        folded = np.flatnonzero(folded_shells(cut, fr.uv))
+        more = relief_cuts(mesh, cut, folded) if len(folded) else np.zeros(0, dtype=np.int64)
+        more = more[~cut_seams[more]]
+        if not len(more):
+            break
+        t = time.perf_counter()
+        cut_seams = cut_seams.copy()
+        cut_seams[more] = True
+        added = np.union1d(added, more)
+        cut = cut_mesh(mesh, cut_seams)
+        seconds["cut"] += time.perf_counter() - t
+        lscm_before, slim_before = fr.seconds["lscm"], fr.seconds.get("slim", 0.0)
+        fr = flatten(cut, options.quality, options.slim_iterations, options.slim_tolerance, options.slim_seconds)
+        fr.seconds["lscm"] += lscm_before
+        fr.seconds["slim"] = fr.seconds.get("slim", 0.0) + slim_before
     seconds.update(fr.seconds)
     if not np.isfinite(fr.uv).all():
         raise GraphSeamError(f"{mesh.name}: flattening produced non-finite UVs")
