@@ -27,7 +27,7 @@ import torch  # noqa: E402
 
 from core.checkpoint import load_model, save_model  # noqa: E402
 from core.config import TrainConfig, fast_default, paper_default  # noqa: E402
-from core.metrics import best_tpr_at_fpr, confusion, rates, summed  # noqa: E402
+from core.metrics import best_tpr_at_fpr, confusion, rates, roc_points, summed  # noqa: E402
 from core.postprocess import PostprocessParams, postprocess_stages  # noqa: E402
 from core.predict import predict  # noqa: E402
 from core.training import train  # noqa: E402
@@ -122,12 +122,7 @@ def best_f1_threshold(truth_list, probs_list) -> float:
     of the given meshes: chosen on validation meshes, then applied unchanged to the test meshes."""
     truth = np.concatenate([np.asarray(t, dtype=bool) for t in truth_list])
     prob = np.concatenate([np.asarray(p, dtype=np.float64) for p in probs_list])
-    order = np.argsort(-prob, kind="stable")
-    p_sorted, t_sorted = prob[order], truth[order]
-    tp = np.cumsum(t_sorted)
-    fp = np.cumsum(~t_sorted)
-    last = np.r_[p_sorted[1:] != p_sorted[:-1], True]
-    tp, fp, thr = tp[last], fp[last], p_sorted[last]
+    tp, fp, thr = roc_points(truth, prob)
     f1 = 2 * tp / (tp + fp + truth.sum())
     return float(thr[int(np.argmax(f1))])
 

@@ -97,6 +97,20 @@ def tolerant_f1(pred_mesh, pred_seams: np.ndarray, true_mesh, true_seams: np.nda
     return {"precision": precision, "recall": recall, "f1": f1, "k": float(k)}
 
 
+def roc_points(truth: np.ndarray, probabilities: np.ndarray):
+    """Cumulative ``(tp, fp, thresholds)`` for every distinct probability taken as the threshold (an edge is a
+    seam when its probability is >= it), highest threshold first."""
+    truth = np.asarray(truth, dtype=bool)
+    prob = np.asarray(probabilities, dtype=np.float64)
+    order = np.argsort(-prob, kind="stable")
+    p_sorted, t_sorted = prob[order], truth[order]
+    tp = np.cumsum(t_sorted)
+    fp = np.cumsum(~t_sorted)
+    # Only cut between distinct probability values.
+    last = np.r_[p_sorted[1:] != p_sorted[:-1], True]
+    return tp[last], fp[last], p_sorted[last]
+
+
 def best_tpr_at_fpr(truth: np.ndarray, probabilities: np.ndarray, max_fpr: float,
                     valid: np.ndarray | None = None) -> dict:
     """The ROC operating point with the highest TPR whose FPR is at most ``max_fpr``.
@@ -109,13 +123,7 @@ def best_tpr_at_fpr(truth: np.ndarray, probabilities: np.ndarray, max_fpr: float
     if valid is not None:
         truth, prob = truth[valid], prob[valid]
     n_pos, n_neg = int(truth.sum()), int((~truth).sum())
-    order = np.argsort(-prob, kind="stable")
-    p_sorted, t_sorted = prob[order], truth[order]
-    tp = np.cumsum(t_sorted)
-    fp = np.cumsum(~t_sorted)
-    # Only cut between distinct probability values.
-    last = np.r_[p_sorted[1:] != p_sorted[:-1], True]
-    tp, fp, thr = tp[last], fp[last], p_sorted[last]
+    tp, fp, thr = roc_points(truth, prob)
     ok = fp <= max_fpr * n_neg
     if not ok.any():
         return {"threshold": 1.0, "tpr": 0.0, "fpr": 0.0}
