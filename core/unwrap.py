@@ -139,9 +139,10 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
         fr = fr2
         if options.quality == "final":
             fr = refine(cut, fr, options.slim_iterations, options.slim_tolerance, options.slim_seconds)
-    for _ in range(RELIEF_ROUNDS):
+    for _ in range(RELIEF_ROUNDS if options.quality == "final" else 0):
         # A shell that is a disc but still folds (a closed body opened by a two-edge cut, say) gets a slit from
-        # its boundary to its farthest point, and every shell is flattened again.
+        # its boundary to its farthest point, and every shell is flattened again. Final quality only: the live
+        # preview stays fast and shows such folds (the app marks them); every exported map is final.
         folded = np.flatnonzero(folded_shells(cut, fr.uv))
         more = relief_cuts(mesh, cut, folded) if len(folded) else np.zeros(0, dtype=np.int64)
         more = more[~cut_seams[more]]

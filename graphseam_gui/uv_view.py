@@ -79,6 +79,8 @@ class UVView(PlotView):
         shell = self.doc.selected_shell
         shell_of_face = self.doc.shell_of_face
         if result is None or shell < 0 or shell_of_face is None or len(result.corner_uvs) != len(shell_of_face):
+            if "selection" not in self.plotter.actors:
+                return  # nothing shown, nothing to clear: no render (seams change on every slider move)
             self.plotter.remove_actor("selection", render=False)
         else:
             faces = np.flatnonzero(shell_of_face == shell)

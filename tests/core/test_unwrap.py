@@ -161,12 +161,11 @@ def test_cli_model_path_runs_prediction_then_postprocess(tmp_path):
     assert rep["flips"] == 0 and "predict" in rep["seconds"] and rep["postprocess"]["threshold"] == 0.5
 
 
-@pytest.mark.parametrize("quality", ["preview", "final"])
-def test_closed_character_without_seams_flattens_without_flips(quality):
+def test_closed_character_without_seams_flattens_without_flips():
     from core.demo import demo_character
 
     mesh = demo_character(0)
-    result = unwrap(mesh, np.zeros(mesh.n_edges, dtype=bool), UnwrapOptions(quality=quality))
+    result = unwrap(mesh, np.zeros(mesh.n_edges, dtype=bool), UnwrapOptions(quality="final"))
     assert result.report["flips"] == 0 and not result.flipped.any()
     assert result.report["shells"] == 1 and np.isfinite(result.corner_uvs).all()
 
@@ -174,7 +173,7 @@ def test_closed_character_without_seams_flattens_without_flips(quality):
 def test_closed_body_without_seams_gets_relief_cuts_and_no_flips(mh_body):
     """The whole MakeHuman body opened only by the minimal two-edge cut folds when flattened (an untrained
     model predicts no seams); unwrap adds relief cuts, lists them, and returns a map without flips."""
-    result = unwrap(mh_body, np.zeros(mh_body.n_edges, dtype=bool), UnwrapOptions(quality="preview"))
+    result = unwrap(mh_body, np.zeros(mh_body.n_edges, dtype=bool), UnwrapOptions(quality="final"))
     assert result.report["flips"] == 0 and not result.flipped.any()
     assert result.report["shells"] == 1
     assert len(result.added_cut_edges) > 2  # more than the two-edge closing cut
