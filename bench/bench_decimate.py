@@ -27,8 +27,8 @@ sys.path.insert(0, str(ROOT))
 from core.decimate import decimate, seam_preservation_problems  # noqa: E402
 from core.demo import demo_character  # noqa: E402
 from core.io import load_mesh  # noqa: E402
-from core.io.atomic import atomic_write_text  # noqa: E402
 from core.mesh import shell_labels  # noqa: E402
+from tables import write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 CASES = [  # (label, loader, target faces)
@@ -149,8 +149,7 @@ def main() -> int:
     if args.mh10000:
         lines += ["", *mh10000_summary(Path(args.mh10000), args.mh10000_note)]
     text = "\n".join(lines) + "\n"
-    print(text)
-    atomic_write_text(ROOT / "bench" / "results" / "decimate.md", text)
+    write_table("decimate", text)
     return 0
 
 

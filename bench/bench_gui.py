@@ -154,6 +154,7 @@ def main() -> int:
     mdir, model_what = model_dir(tmp)
 
     from graphseam_gui.main_window import MainWindow
+    from tables import write_table
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication([])
     window = MainWindow(interactive=False, style_root=tmp / "style")
@@ -274,10 +275,7 @@ def main() -> int:
         "replaces them with the DST seams when those are done; the final-seams row has the 300 ms UV target.",
     ]
     text = "\n".join(lines) + "\n"
-    print(text)
-    out = ROOT / "bench" / "results" / "gui.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    write_table("gui", text)
     window.close()
     shutil.rmtree(tmp, ignore_errors=True)
     return 0

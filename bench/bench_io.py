@@ -8,10 +8,8 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import statistics
 import sys
 import tempfile
-import time
 import warnings
 from pathlib import Path
 
@@ -23,6 +21,7 @@ from core.io.gltf import write_gltf  # noqa: E402
 from core.io.obj import write_obj  # noqa: E402
 from core.io.ply import write_ply  # noqa: E402
 from core.labels import load_seam_labels, save_seam_labels  # noqa: E402
+from tables import median_seconds, write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 CASES = [
@@ -32,16 +31,6 @@ CASES = [
     ("godot_demo_projects/originals/plastic_monobloc_chair_01_1k.gltf", None),
     ("godot_demo_projects/originals/squash_the_creeps_mob.glb", None),
 ]
-
-
-def median_ms(fn, runs: int) -> float:
-    fn()
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1000 * statistics.median(times)
 
 
 def main() -> int:
@@ -58,19 +47,19 @@ def main() -> int:
                 print(f"skipping {rel}: ../shared/data absent", file=sys.stderr)
                 continue
             mesh = load_mesh(path, group=group)
-            load = median_ms(lambda: load_mesh(path, group=group), args.runs)
+            load = 1000 * median_seconds(lambda: load_mesh(path, group=group), args.runs)
             glb = tmp / "m.glb"
             ply = tmp / "m.ply"
             obj = tmp / "m.obj"
             side = tmp / "m.seams.json"
-            w_glb = median_ms(lambda: write_gltf(glb, mesh), args.runs)
-            r_glb = median_ms(lambda: load_mesh(glb), args.runs)
-            w_ply = median_ms(lambda: write_ply(ply, mesh), args.runs)
-            r_ply = median_ms(lambda: load_mesh(ply), args.runs)
-            w_obj = median_ms(lambda: write_obj(obj, mesh), args.runs)
+            w_glb = 1000 * median_seconds(lambda: write_gltf(glb, mesh), args.runs)
+            r_glb = 1000 * median_seconds(lambda: load_mesh(glb), args.runs)
+            w_ply = 1000 * median_seconds(lambda: write_ply(ply, mesh), args.runs)
+            r_ply = 1000 * median_seconds(lambda: load_mesh(ply), args.runs)
+            w_obj = 1000 * median_seconds(lambda: write_obj(obj, mesh), args.runs)
             seams = mesh.uv_seams
-            w_side = median_ms(lambda: save_seam_labels(side, mesh, seams), args.runs)
-            r_side = median_ms(lambda: load_seam_labels(mesh, side), args.runs)
+            w_side = 1000 * median_seconds(lambda: save_seam_labels(side, mesh, seams), args.runs)
+            r_side = 1000 * median_seconds(lambda: load_seam_labels(mesh, side), args.runs)
             same = all((load_mesh(p).uv_seams == seams).all() for p in (glb, ply, obj))
             rows.append((f"{Path(rel).name}" + (f" ({group})" if group else ""), mesh.n_faces, int(seams.sum()),
                          load, w_glb, r_glb, w_ply, r_ply, w_obj, w_side, r_side, same))
@@ -90,10 +79,7 @@ def main() -> int:
         lines.append(f"| {r[0]} | {r[1]} | {r[2]} | " + " | ".join(f"{x:.1f}" for x in r[3:11]) +
                      f" | {'yes' if r[11] else 'NO'} |")
     table = "\n".join(lines) + "\n"
-    print(table)
-    out = ROOT / "bench" / "results" / "io.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(table)
+    write_table("io", table)
     return 0
 
 

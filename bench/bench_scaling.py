@@ -32,6 +32,7 @@ from core.postprocess import PostprocessParams, merge_small_shells  # noqa: E402
 from core.skeleton import seam_eligible, skeletonize  # noqa: E402
 from core.steiner import distortion_steiner_tree  # noqa: E402
 from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
+from tables import write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 STAGES = ("threshold", "skeleton", "merge", "dst", "cut", "lscm", "slim", "pack", "distortion")
@@ -131,10 +132,7 @@ def main() -> int:
                "process peak RSS MiB (so far)"], mem_rows),
         "",
     ]) + "\n"
-    print(text)
-    out = ROOT / "bench" / "results" / "scaling.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    write_table("scaling", text)
     return 0
 
 

@@ -37,6 +37,7 @@ from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
 from core.checkpoint import load_model  # noqa: E402
 from core.decimate import decimate  # noqa: E402
 from core.predict import predict  # noqa: E402
+from tables import write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 
@@ -158,7 +159,6 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams, mod
     rows.append(figures_row("xatlas.parametrize", f["seams"], f["shells"], f["rep"], t, f["util"]))
     timing["xatlas"] = t
     # Stage timings against the targets.
-    cand = stages["threshold"]
     t_pp, _ = median_s(lambda: merge_small_shells(
         mesh, skeletonize(mesh, (p >= params.threshold) & seam_eligible(mesh), p, params.skeleton_distance),
         params.min_shell_faces), runs, "threshold_skeleton_merge")
@@ -299,10 +299,7 @@ def main() -> int:
     lines += ["Per-stage seconds of one unwrap of the artist seams (from the report, ms):", "",
               table(["mesh", "quality", "cut", "lscm", "slim", "pack", "distortion", "total"], stage_rows), ""]
     text = "\n".join(lines) + "\n"
-    print(text)
-    out = ROOT / "bench" / "results" / "unwrap.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    write_table("unwrap", text)
     return 0
 
 

@@ -33,7 +33,7 @@ from core.predict import predict  # noqa: E402
 from core.training import train  # noqa: E402
 from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
 
-RESULTS = ROOT / "bench" / "results"
+from tables import RESULTS, write_table  # noqa: E402
 BENCH_DATA = ROOT / "bench" / "data"
 MH10000_DIR = BENCH_DATA / "mh10000"
 MODELS_DIR = BENCH_DATA / "exp_models"
@@ -191,9 +191,7 @@ def write_result(name: str, text: str, data: dict | None = None, results_dir: Pa
     from core.io.atomic import atomic_write_text
 
     results_dir = Path(results_dir)
-    results_dir.mkdir(parents=True, exist_ok=True)
-    path = results_dir / f"{name}.md"
-    atomic_write_text(path, text)
+    path = write_table(name, text, results_dir, echo=False)
     if data is not None:
         atomic_write_text(results_dir / f"{name}.json", json.dumps(data, indent=1, default=float))
     print(text, flush=True)

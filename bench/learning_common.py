@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import platform
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -15,8 +14,8 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 DATA = ROOT.parent / "shared" / "data" / "makehuman"
-RESULTS = ROOT / "bench" / "results"
 
+from tables import RESULTS, median_seconds, write_table  # noqa: E402,F401
 from core.metrics import best_tpr_at_fpr, confusion, rates, summed  # noqa: E402
 from core.predict import predict  # noqa: E402
 
@@ -50,17 +49,6 @@ def evaluate(model, pairs, threshold: float = 0.5, max_fpr: float = 0.001) -> di
     roc = best_tpr_at_fpr(np.concatenate(truths), np.concatenate(probs), max_fpr)
     out.update({"roc_tpr": roc["tpr"], "roc_fpr": roc["fpr"], "roc_threshold": roc["threshold"]})
     return out
-
-
-def median_seconds(fn, runs: int = 5, warmup: int = 1) -> float:
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def inference_ms(model, mesh, runs: int = 5) -> tuple[float, float]:
@@ -111,13 +99,3 @@ def train_with_cpu_budget(train_set, val_set, config, cpu_seconds: float):
 
 def pct(x: float) -> str:
     return f"{100 * x:.2f}"
-
-
-def write_table(name: str, text: str) -> Path:
-    from core.io.atomic import atomic_write_text
-
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / f"{name}.md"
-    atomic_write_text(path, text)
-    print(text)
-    return path
