@@ -76,55 +76,56 @@ def model_dir(tmp: Path):
 
 
 class Probe:
-    """Records when the render after a seams / unwrap change finishes."""
+    """Records when the first render that shows new seams / final seams / a new UV map finishes."""
 
     def __init__(self, window):
         self.window = window
         self.seams_at = self.uv_at = self.prob_at = self.final_at = self.seams_signal_at = None
-        self._want_seams = self._want_uv = self._want_final = False
+        self._shown_seams = self._shown_uv = None
         self.render_seconds: dict[str, list[float]] = {}
         doc = window.doc
-        doc.seams_changed.connect(self._on_seams)
-        doc.unwrap_changed.connect(lambda: setattr(self, "_want_uv", True))
         doc.probabilities_changed.connect(self._on_probabilities)
-        self._wrap(window.view3d, "_want_seams", "seams_at")
-        self._wrap(window.uv_view, "_want_uv", "uv_at")
-
-    def _on_seams(self):
-        if self.seams_signal_at is None:
-            self.seams_signal_at = time.perf_counter()
-        self._want_seams = True
-        self._want_final = self.window.doc.seams_final
+        self._wrap(window.view3d, "seams_at", self._after_3d)
+        self._wrap(window.uv_view, "uv_at", self._after_uv)
 
     def _on_probabilities(self):
         # what counts for "open -> prediction shown" is the seams render after the prediction arrived
         self.prob_at = time.perf_counter()
         self.seams_at = self.uv_at = self.final_at = None
-        self._want_seams = self._want_uv = self._want_final = False
 
-    def _wrap(self, view, flag, stamp):
+    def _after_3d(self, start, now):
+        doc = self.window.doc
+        if doc.seams is None or doc.seams is self._shown_seams:
+            return
+        self._shown_seams = doc.seams
+        if self.seams_at is None:
+            self.seams_at, self.seams_signal_at = now, start  # the seams were on the UI thread when it began
+        if doc.seams_final and self.final_at is None:
+            self.final_at = now
+
+    def _after_uv(self, start, now):
+        result = self.window.doc.unwrap_result
+        if result is None or result is self._shown_uv:
+            return
+        self._shown_uv = result
+        self.uv_at = self.uv_at or now
+
+    def _wrap(self, view, name, after):
         original = view.render_now
 
         def render_now():
             t = time.perf_counter()
             original()
-            self.render_seconds.setdefault(stamp, []).append(time.perf_counter() - t)
-            if flag == "_want_seams" and self._want_final:
-                self._want_final = False
-                if self.final_at is None:
-                    self.final_at = time.perf_counter()
-            if getattr(self, flag):
-                setattr(self, flag, False)
-                if getattr(self, stamp) is None:
-                    setattr(self, stamp, time.perf_counter())
+            now = time.perf_counter()
+            self.render_seconds.setdefault(name, []).append(now - t)
+            after(t, now)
 
-        view.render_now = render_now
+        view.render_now = render_now  # the views call self.render_now() for live results
         view._render_timer.timeout.disconnect()
         view._render_timer.timeout.connect(render_now)
 
     def reset(self):
         self.seams_at = self.uv_at = self.prob_at = self.final_at = self.seams_signal_at = None
-        self._want_seams = self._want_uv = self._want_final = False
 
     def wait(self, app, need_prob=False, timeout=60.0):
         from PySide6 import QtCore
@@ -265,7 +266,7 @@ def main() -> int:
         f"predict {1000 * (stages['predict'] or float('nan')):.0f}, postprocess before DST {1000 * med(pre_t):.0f}, "
         f"postprocess with DST {1000 * med(post_t):.0f}, "
         f"unwrap (preview) {1000 * med(unwrap_t):.0f}.",
-        f"Open -> UV view shown: median {1000 * med(open_uv):.0f} ms. Slider -> first seams reach the UI thread: "
+        f"Open -> UV view shown: median {1000 * med(open_uv):.0f} ms. Slider -> first seams on the UI thread (start of their render): "
         f"median {1000 * med(signal_t):.0f} ms; one render of the 3D view {1000 * med(render_3d):.0f} ms, "
         f"of the UV view {1000 * med(render_uv):.0f} ms (medians).",
         f"Event loop (5 ms timer): idle max gap {1000 * idle_gaps.max():.0f} ms; during a {args.retrain_epochs}-epoch "

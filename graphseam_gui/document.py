@@ -1,8 +1,9 @@
 """The app's one document: mesh, labels, probabilities, settings, seams, unwrap result, model and undo history.
 
-Widgets read its attributes and subscribe to its signals; they never talk to each other. Heavy steps
-(prediction, post-processing + unwrap) run on worker threads; every request bumps a generation number and results
-of older generations are dropped, so the views always show the newest settings.
+Widgets read its attributes and subscribe to its signals; they never talk to each other. Heavy steps run off the
+UI thread: prediction on a worker thread (torch releases the interpreter lock), post-processing + unwrap in a worker
+process (pure Python/numpy work that would otherwise starve the UI thread). Every request bumps a generation number
+and results of older generations are dropped, so the views always show the newest settings.
 
 Seams shown and unwrapped ("current seams") come from ``seam_source``: ``"prediction"`` (the post-processed model
 output) or ``"labels"`` (the artist's labels, which the edit tools change).
@@ -21,7 +22,7 @@ from core.errors import GraphSeamError
 from core.mesh import Mesh
 
 from . import pipeline
-from .workers import Job, JobRunner
+from .workers import Job, JobRunner, ProcessWorker, Ref
 
 DEBOUNCE_MS = 60
 TOOLS = ("view", "add", "erase", "path", "brush", "brush_erase")
@@ -62,7 +63,7 @@ class Document(QtCore.QObject):
         self.mesh_path: Path | None = None
         self.labels: np.ndarray | None = None
         self.probabilities: np.ndarray | None = None
-        self.settings = pipeline.SeamSettings()
+        self.settings = pipeline.default_settings()
         self.seam_source = "prediction"
         self.seams: np.ndarray | None = None
         self.seams_final = True  # False while the shown seams still wait for the Distortion Steiner Tree
@@ -82,7 +83,8 @@ class Document(QtCore.QObject):
         self._stroke_base: np.ndarray | None = None
         self._update_generation = 0
         self._predict_generation = 0
-        self._updates = JobRunner(1, self)
+        self._updates = ProcessWorker(self, name="graphseam-updates")  # post-processing + unwrap, off the UI process
+        self._updates.start()
         self._predictions = JobRunner(1, self)
         self._debounce = QtCore.QTimer(self)
         self._debounce.setSingleShot(True)
@@ -116,6 +118,7 @@ class Document(QtCore.QObject):
         self.unwrap_result = None
         self.selected_shell = -1
         self.undo_stack.clear()
+        self._updates.put("mesh", mesh)
         self.seam_source = "prediction" if self.model is not None else ("labels" if labels is not None
                                                                          else "prediction")
         self.mesh_changed.emit()
@@ -228,12 +231,11 @@ class Document(QtCore.QObject):
             source = ("prediction", self.probabilities)
         else:
             source = ("none", None)
-        job = Job(_update_job, self.mesh, source, self.settings,
-                  is_stale=lambda g=gen: g != self._update_generation)
+        job = self._updates.submit(pipeline.update_job, Ref("mesh"), source, self.settings, channel="update")
         job.signals.message.connect(lambda kind, payload, g=gen: self._on_update(g, kind, payload))
-        job.signals.failed.connect(self._on_failed)
+        job.signals.failed.connect(lambda message, g=gen: self._on_failed(message) if g == self._update_generation
+                                   else None)
         job.signals.finished.connect(self._emit_idle)
-        self._updates.submit(job)
 
     def _on_update(self, gen: int, kind: str, payload) -> None:
         if gen != self._update_generation:
@@ -266,6 +268,14 @@ class Document(QtCore.QObject):
 
     def _emit_idle(self) -> None:
         self.idle_changed.emit(self.idle)
+
+    def shutdown(self) -> None:
+        """Stop background work (the window is closing): the worker process ends, a running prediction finishes."""
+        self._update_generation += 1
+        self._pending_update = False
+        self._debounce.stop()
+        self._updates.stop()
+        self._predictions.wait(30000)
 
     def wait_idle(self, msecs: int = 30000) -> bool:
         """Process events until no job is pending (for tests, screenshots and benchmarks)."""
@@ -421,20 +431,3 @@ def _predict_job(emit, mesh, model):
     timer.start()
     probabilities = pipeline.predict(mesh, model)
     return probabilities, timer.elapsed() / 1000.0
-
-
-def _update_job(emit, mesh, source, settings):
-    timer = QtCore.QElapsedTimer()
-    timer.start()
-    kind, values = source
-    if kind == "prediction":
-        steps = pipeline.postprocess_in_two_steps(mesh, values, settings)
-    else:
-        steps = [(values if kind == "labels" else np.zeros(mesh.n_edges, dtype=bool), True)]
-    for seams, final in steps:
-        # seams before DST are shown at once; the final seams replace them when DST is done
-        emit("seams", (seams, pipeline.shells(mesh, seams), final, timer.elapsed() / 1000.0))
-    timer.restart()
-    result = pipeline.unwrap(mesh, seams, settings.quality)
-    emit("unwrap", (result, timer.elapsed() / 1000.0))
-    return None

@@ -325,9 +325,8 @@ class MainWindow(QtWidgets.QMainWindow):
                                                        "restore unsaved edits"))
 
     def closeEvent(self, event) -> None:
-        self.style.cancel()
-        self.style.wait(30000)
-        self.doc.wait_idle(30000)
+        self.style.shutdown()
+        self.doc.shutdown()
         recovery.clear_recovery()  # a clean exit: nothing to recover
         self.view3d.close()
         self.uv_view.close()

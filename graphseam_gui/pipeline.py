@@ -7,6 +7,7 @@ Functions are plain (no Qt) so that worker threads and tests can call them direc
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -40,6 +41,11 @@ class SeamSettings:
         return core_postprocess.PostprocessParams(threshold=float(self.threshold),
                                                   skeleton_distance=int(self.skeleton_distance),
                                                   min_shell_faces=int(self.min_shell_faces), dst=bool(self.dst))
+
+
+def default_settings() -> SeamSettings:
+    """The settings a new document starts with."""
+    return SeamSettings()
 
 
 # --- loading ---------------------------------------------------------------------------------------------------
@@ -100,6 +106,26 @@ def postprocess_in_two_steps(mesh: Mesh, probabilities: np.ndarray, settings: Se
     if params.dst:
         final = core_postprocess.distortion_steiner_tree(mesh, merged, min_weight=params.dst_min_weight)
         yield np.asarray(final, dtype=bool), True
+
+
+def update_job(emit, mesh: Mesh, source: tuple, settings: SeamSettings) -> None:
+    """What the app recomputes after a settings change (run in the worker process).
+
+    ``source`` is ``("prediction", probabilities)``, ``("labels", labels)`` or ``("none", None)``. Emits
+    ``("seams", (seams, shells(mesh, seams), final, seconds))``: for a prediction first the seams before DST
+    (shown at once), then the final ones; then ``("unwrap", (UnwrapResult, seconds))`` for the final seams.
+    """
+    start = time.perf_counter()
+    kind, values = source
+    if kind == "prediction":
+        steps = postprocess_in_two_steps(mesh, values, settings)
+    else:
+        steps = [(values if kind == "labels" else np.zeros(mesh.n_edges, dtype=bool), True)]
+    for seams, final in steps:
+        emit("seams", (seams, shells(mesh, seams), final, time.perf_counter() - start))
+    start = time.perf_counter()
+    result = unwrap(mesh, seams, settings.quality)
+    emit("unwrap", (result, time.perf_counter() - start))
 
 
 def unwrap(mesh: Mesh, seams: np.ndarray, quality: str = "preview"):
@@ -168,6 +194,25 @@ def train(train_set, val_set, config: TrainConfig, progress=None, cancel=None):
         return training.train(train_set, val_set, config, progress=progress, cancel=cancel)
     finally:
         torch.set_num_threads(previous)
+
+
+def retrain_job(emit, style_root: str, config: TrainConfig, cancel, model_dir: str) -> tuple[str, str | None]:
+    """The one-click retrain (run in the trainer process): train on every mesh of the style set at
+    ``style_root`` (the last one held out for validation when there are three or more), emitting
+    ``("progress", ProgressEvent)`` per epoch, and save the model to ``model_dir``.
+
+    Returns ``("done", model_dir)`` or ``("cancelled", None)``; nothing is written unless training finished.
+    """
+    from core.style_set import StyleSet
+
+    pairs = StyleSet(style_root).training_pairs()
+    train_set, val_set = (pairs[:-1], pairs[-1:]) if len(pairs) >= 3 else (pairs, [])
+    result = train(train_set, val_set, config, progress=lambda event: emit("progress", event), cancel=cancel)
+    if result.cancelled or cancel.cancelled:
+        return "cancelled", None
+    save_model(model_dir, result.model, {"style_set_meshes": [m.name for m, _ in train_set + val_set],
+                                         "stop_reason": result.stop_reason, "train_seconds": result.seconds})
+    return "done", model_dir
 
 
 def save_model(model_dir: str | Path, model, extra_metadata: dict | None = None) -> Path:

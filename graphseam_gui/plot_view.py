@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import vtk
 from pyvistaqt import QtInteractor
 from PySide6 import QtCore, QtWidgets
@@ -12,6 +14,10 @@ class PlotView(QtWidgets.QWidget):
 
     Subclasses draw into ``self.plotter`` and call :meth:`request_render`; several changes in a row cost one
     render, made when control returns to the event loop. ``renders`` counts them (the benchmarks read it).
+
+    A live result (new seams, a new UV map) is rendered at once with :meth:`render_now` instead: the views are
+    QOpenGLWidgets, and any widget change (a stats label) makes Qt compose the whole window through OpenGL before a
+    0 ms timer fires, about 30 ms on a software renderer; rendering first lets one composition show both.
     """
 
     def __init__(self, document, background: str, pick_tolerance: float, parent=None):
@@ -19,7 +25,7 @@ class PlotView(QtWidgets.QWidget):
         self.doc = document
         layout = QtWidgets.QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
-        self.plotter = QtInteractor(self)
+        self.plotter = QtInteractor(self, auto_update=False)  # we render on change; its 5 Hz timer cost 25-70 ms each
         self.plotter.set_background(background)
         layout.addWidget(self.plotter.interactor)
         self.picker = vtk.vtkCellPicker()
@@ -41,3 +47,31 @@ class PlotView(QtWidgets.QWidget):
         self._render_timer.stop()
         self.plotter.render()
         self.renders += 1
+        if self.renders == 1:
+            self._choose_multisampling()
+
+    def _choose_multisampling(self) -> None:
+        """Keep MSAA on a GPU (free there); turn it off on a software OpenGL (Mesa llvmpipe under Xvfb or a remote
+        desktop), where 8x MSAA more than doubles every render (62 -> 25 ms for the 10k-face body's 3D view).
+        ``GRAPHSEAM_MSAA=N`` forces N samples."""
+        samples = msaa_samples(self.plotter.ren_win)
+        if samples is not None:
+            self.plotter.ren_win.SetMultiSamples(samples)
+            self.request_render()
+
+
+SOFTWARE_GL = ("llvmpipe", "softpipe", "swrast", "software rasterizer", "gdi generic")
+
+
+def msaa_samples(render_window) -> int | None:
+    """Multisamples for ``render_window`` (initialized): ``GRAPHSEAM_MSAA`` if set, 0 on a software renderer,
+    else None (leave pyvista's default)."""
+    forced = os.environ.get("GRAPHSEAM_MSAA")
+    if forced:
+        return max(0, int(forced))
+    try:
+        caps = render_window.ReportCapabilities() or ""
+    except Exception:  # not an OpenGL window: leave it
+        return None
+    renderer = next((line for line in caps.splitlines() if "renderer string" in line.lower()), "").lower()
+    return 0 if any(name in renderer for name in SOFTWARE_GL) else None

@@ -1,8 +1,10 @@
 """The style set as the app sees it: entries, models, and the one-click retrain running in the background.
 
 A Qt wrapper over :class:`core.style_set.StyleSet` that emits signals when entries or models change and runs
-``core.training.train`` on a worker thread with progress events and a cancel token. A finished run is saved as a
-new model folder and becomes the document's model; a failed or cancelled run leaves the current model as it was.
+``core.training.train`` in a worker process (:func:`graphseam_gui.pipeline.retrain_job`) with progress events and
+cancel. On a thread, training held the interpreter lock long enough to stall the window by 200-700 ms; in its own
+process it cannot, and a crash there cannot take the window down. A finished run is saved as a new model folder
+and becomes the document's model; a failed, crashed or cancelled run leaves the current model as it was.
 """
 
 from __future__ import annotations
@@ -13,11 +15,10 @@ import numpy as np
 from PySide6 import QtCore
 
 from core.errors import GraphSeamError
-from core.progress import CancelToken
 from core.style_set import StyleSet
 
 from . import pipeline
-from .workers import Job, JobRunner
+from .workers import CANCEL, ProcessWorker
 
 
 class StyleSetModel(QtCore.QObject):
@@ -32,8 +33,8 @@ class StyleSetModel(QtCore.QObject):
         self.doc = document
         self.style_set: StyleSet | None = None
         self.train_config_overrides: dict = {}
-        self._runner = JobRunner(1, self)
-        self._cancel: CancelToken | None = None
+        self._runner = ProcessWorker(self, name="graphseam-train", niceness=10)
+        self._job = None
         self.last_progress = None
         if root is not None:
             self.open(root)
@@ -119,28 +120,34 @@ class StyleSetModel(QtCore.QObject):
         except GraphSeamError as exc:
             self.doc.error.emit(str(exc))
             return False
-        self._cancel = CancelToken()
         model_dir = self.style_set.new_model_dir()
-        job = Job(_train_job, self.style_set, config, self._cancel, model_dir)
+        self.last_progress = None
+        job = self._job = self._runner.submit(pipeline.retrain_job, str(self.style_set.root), config, CANCEL,
+                                              str(model_dir), channel="train")
         job.signals.message.connect(self._on_message)
         job.signals.failed.connect(lambda msg: self._finish(f"failed: {msg}"))
-        self.last_progress = None
+        job.signals.cancelled.connect(lambda: self._finish("cancelled"))
+        job.signals.finished.connect(self._runner.stop)  # frees the trainer's memory (torch) until the next run
         self.training_started.emit()
-        self._runner.submit(job)
         return True
 
     def cancel(self) -> None:
-        if self._cancel is not None:
-            self._cancel.cancel()
+        if self._job is not None:
+            self._runner.cancel(self._job)
 
     def _on_message(self, kind: str, payload) -> None:
         if kind == "progress":
             self.last_progress = payload
             self.training_progress.emit(payload)
         elif kind == "done":
-            outcome, model, model_dir = payload
+            outcome, model_dir = payload
             if outcome == "done":
-                self.doc.set_model(model, model_dir)
+                try:
+                    model = pipeline.load_model(model_dir)
+                except GraphSeamError as exc:
+                    self._finish(f"failed: {exc}")
+                    return
+                self.doc.set_model(model, Path(model_dir))
                 try:
                     self.style_set.set_active_model(Path(model_dir).name)
                 except GraphSeamError as exc:
@@ -149,23 +156,18 @@ class StyleSetModel(QtCore.QObject):
             self._finish(outcome)
 
     def _finish(self, outcome: str) -> None:
-        self._cancel = None
+        if self._job is None:
+            return  # already reported (a failure after the outcome)
+        self._job = None
         if outcome.startswith("failed"):
             self.doc.error.emit(f"retraining failed; the previous model stays active. {outcome[8:]}")
         self.training_finished.emit(outcome)
 
     def wait(self, msecs: int = 120000) -> bool:
+        """Process events until a running retrain has finished (tests, closing the window)."""
         return self._runner.wait(msecs)
 
-
-def _train_job(emit, style_set, config, cancel, model_dir):
-    pairs = style_set.training_pairs()  # loaded here, off the UI thread
-    train_set, val_set = (pairs[:-1], pairs[-1:]) if len(pairs) >= 3 else (pairs, [])
-    result = pipeline.train(train_set, val_set, config, progress=lambda event: emit("progress", event),
-                            cancel=cancel)
-    if result.cancelled or cancel.cancelled:
-        return "cancelled", None, None
-    pipeline.save_model(model_dir, result.model, {"style_set_meshes": [m.name for m, _ in train_set + val_set],
-                                                  "stop_reason": result.stop_reason,
-                                                  "train_seconds": result.seconds})
-    return "done", result.model, model_dir
+    def shutdown(self) -> None:
+        self.cancel()
+        self.wait(30000)
+        self._runner.stop()

@@ -72,7 +72,7 @@ class UVView(PlotView):
         self.on_selection(render=False)
         if first:
             self.reset_view()
-        self.request_render()
+        self.render_now()  # the live result: render before the panels repaint (see PlotView)
 
     def on_selection(self, render: bool = True) -> None:
         result = self.doc.unwrap_result

@@ -100,6 +100,7 @@ class MeshView(PlotView):
         self.seams_poly.lines = lines_cells(seam_edges) if len(seam_edges) else np.zeros(0, dtype=np.int64)
         self.seams_poly.Modified()
         self.on_faces()
+        self.render_now()  # new seams are the live result: render before the panels repaint (see PlotView)
 
     def on_faces(self) -> None:
         if self.surface is None:

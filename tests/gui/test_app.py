@@ -142,7 +142,7 @@ def test_run_app_screenshot(qapp, tmp_path, tiny_model_dir, tiny_settings, monke
     """`run_app(..., screenshot=PNG)` (what `main.py --screenshot` calls) renders once and returns 0."""
     from graphseam_gui.app import run_app
 
-    monkeypatch.setattr(pipeline, "SeamSettings", lambda: tiny_settings)  # a threshold that suits the tiny model
+    monkeypatch.setattr(pipeline, "default_settings", lambda: tiny_settings)  # a threshold that suits the tiny model
     out = tmp_path / "cli.png"
     assert run_app(None, str(tiny_model_dir), str(out)) == 0
     image = QtGui.QImage(str(out))
@@ -176,3 +176,19 @@ def test_bad_model_folder_keeps_the_current_model(window, tmp_path):
     assert not doc.open_model(tmp_path / "absent")
     assert doc.model is before and len(window.errors) == 2
     assert "absent: model folder not found" in window.errors[1]
+
+
+def test_a_crashed_worker_process_is_replaced_and_the_window_survives(window):
+    """Post-processing and unwrapping run in a child process; if it dies, the next update starts a new one."""
+    import os
+    import signal
+
+    doc = window.doc
+    pid = doc._updates.pid
+    assert pid is not None and pid != os.getpid()
+    os.kill(pid, signal.SIGKILL)
+    set_threshold_for_some_seams(window, 0.93)  # an update in flight when, or after, the child died
+    set_threshold_for_some_seams(window, 0.91)
+    assert doc._updates.pid not in (None, pid)
+    assert np.array_equal(doc.seams, pipeline.postprocess(doc.mesh, doc.probabilities, doc.settings))
+    assert doc.unwrap_result is not None and len(doc.unwrap_result.corner_uvs) == doc.mesh.n_faces

@@ -1,0 +1,96 @@
+"""The worker process the app runs its heavy steps in: results, supersession, cancel, failures, crash recovery."""
+
+import numpy as np
+import pytest
+from PySide6 import QtWidgets
+
+from graphseam_gui.workers import CANCEL, ProcessWorker, Ref
+from tests.gui import worker_jobs as jobs
+
+pytestmark = pytest.mark.gui
+
+
+@pytest.fixture
+def worker(qapp):
+    w = ProcessWorker()
+    yield w
+    w.stop()
+
+
+def collect(job):
+    out = {"messages": [], "failed": [], "cancelled": 0, "finished": 0}
+    job.signals.message.connect(lambda kind, payload: out["messages"].append((kind, payload)))
+    job.signals.failed.connect(out["failed"].append)
+    job.signals.cancelled.connect(lambda: out.__setitem__("cancelled", out["cancelled"] + 1))
+    job.signals.finished.connect(lambda: out.__setitem__("finished", out["finished"] + 1))
+    return out
+
+
+def test_messages_then_result_then_finished_in_order(worker):
+    job = collect(worker.submit(jobs.echo, "x", 3))
+    assert worker.busy
+    assert worker.wait(60000)
+    assert job["messages"] == [("step", (0, "x")), ("step", (1, "x")), ("step", (2, "x")), ("done", "x")]
+    assert job["finished"] == 1 and not job["failed"] and not worker.busy
+
+
+def test_stored_values_are_sent_once_and_survive_a_restart(worker):
+    big = np.arange(2_000_000, dtype=np.float64)  # 16 MB: sent by the writer thread, never blocking the caller
+    worker.put("big", big)
+    first = collect(worker.submit(jobs.length_of, Ref("big")))
+    assert worker.wait(60000)
+    assert first["messages"] == [("done", len(big))]
+    # a crash in the child fails its job with a clear message ...
+    crashed = collect(worker.submit(jobs.crash))
+    assert worker.wait(60000)
+    assert crashed["finished"] == 1 and "stopped unexpectedly (exit code 3)" in crashed["failed"][0]
+    # ... and the next job runs in a new child that got the stored value again
+    again = collect(worker.submit(jobs.length_of, Ref("big")))
+    assert worker.wait(60000)
+    assert again["messages"] == [("done", len(big))]
+
+
+def test_a_newer_job_on_the_same_channel_supersedes_the_older(worker):
+    old = collect(worker.submit(jobs.slow_steps, "old", channel="update"))
+    for _ in range(5):
+        QtWidgets.QApplication.processEvents()
+    queued = collect(worker.submit(jobs.echo, "queued", channel="update"))
+    newest = collect(worker.submit(jobs.echo, "newest", channel="update"))
+    assert worker.wait(60000)
+    # the running one stops at its next emit, the queued one never runs; all three finish
+    assert ("done", "old") not in old["messages"] and len(old["messages"]) < 50
+    assert queued["messages"] == []
+    assert newest["messages"][-1] == ("done", "newest")
+    assert old["finished"] == queued["finished"] == newest["finished"] == 1
+    assert not (old["failed"] or queued["failed"] or newest["failed"])
+
+
+def test_other_channels_are_not_superseded(worker):
+    a = collect(worker.submit(jobs.echo, "a", channel="one"))
+    b = collect(worker.submit(jobs.echo, "b", channel="two"))
+    assert worker.wait(60000)
+    assert a["messages"][-1] == ("done", "a") and b["messages"][-1] == ("done", "b")
+
+
+def test_cancel_reaches_the_job(worker):
+    job_handle = worker.submit(jobs.wait_for_cancel, CANCEL)
+    job = collect(job_handle)
+    worker.cancel(job_handle)
+    assert worker.wait(60000)
+    assert job["cancelled"] == 1 and job["finished"] == 1 and ("done", "not cancelled") not in job["messages"]
+
+
+def test_a_failing_job_reports_and_the_child_keeps_serving(worker):
+    bad = collect(worker.submit(jobs.fail))
+    good = collect(worker.submit(jobs.echo, 7))
+    assert worker.wait(60000)
+    assert bad["failed"] == ["ValueError: a bug in a job"]
+    assert good["messages"][-1] == ("done", 7)
+    assert worker.pid is not None
+
+
+def test_stop_fails_held_jobs_and_returns_at_once(worker):
+    job = collect(worker.submit(jobs.slow_steps, "x", 500, 0.02))
+    worker.stop()
+    assert worker.wait(1000)
+    assert job["finished"] == 1 and job["failed"] == ["the background process was stopped"]
