@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components, dijkstra, minimum_spanning_tree
 
+from .arrays import unique, unique_pairs
 from .errors import GraphSeamError
 from .mesh import Mesh, build_edge_topology, check_edge_array
 
@@ -64,9 +65,9 @@ class CutMesh:
             g = sp.coo_matrix((np.ones(len(be)), (be[:, 0], be[:, 1])),
                               shape=(len(self.vertices),) * 2).tocsr()
             _, lab = connected_components(g, directed=False)
-            bverts = np.unique(be)
+            bverts = unique(be)
             # Each boundary component is a loop; count components per shell.
-            comp_shell = np.unique(np.stack([lab[bverts], self.shell_of_vertex[bverts]], 1), axis=0)
+            comp_shell = unique_pairs(np.stack([lab[bverts], self.shell_of_vertex[bverts]], 1))
             loops = np.bincount(comp_shell[:, 1], minlength=n)
         euler = nv - ne + nf
         genus = (2 - euler - loops) // 2
@@ -170,9 +171,9 @@ def _closing_cut(cut: CutMesh, shell: int) -> list[int]:
     ang = np.stack([angle(e0, -e2), angle(e1, -e0), angle(e2, -e1)], 1)
     total = np.zeros(len(v))
     np.add.at(total, faces.reshape(-1), ang.reshape(-1))
-    verts = np.unique(faces)
+    verts = unique(faces)
     centre = int(verts[np.argmax(2 * np.pi - total[verts])])
-    ring = np.unique(faces[(faces == centre).any(1)])
+    ring = unique(faces[(faces == centre).any(1)])
     ring = ring[ring != centre]
     topo = cut.topology
     from .mesh import edge_ids as _edge_ids
@@ -202,7 +203,7 @@ def _handle_cuts(cut: CutMesh, shell: int, connect_boundaries: bool = False) -> 
     boundary = in_shell & (topo.edge_face_count == 1)
     n = len(cut.vertices)
     be = topo.edges[boundary]
-    bverts = np.unique(be)
+    bverts = unique(be)
     if connect_boundaries:
         loop_of = np.zeros(len(bverts), dtype=np.int64)
     else:
@@ -224,14 +225,17 @@ def _handle_cuts(cut: CutMesh, shell: int, connect_boundaries: bool = False) -> 
     first = np.r_[True, key[1:] != key[:-1]]
     best = order[first]
     best = best[lo[best] != hi[best]]
-    step_edge = {(int(a), int(b)): int(i) for a, b, i in zip(lo[best], hi[best], best)}
+    best_keys = lo[best] * n_nodes + hi[best]  # sorted: ``order`` sorts by (lo, hi)
+
+    def step_edge(x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Index into ``ie`` of the tree step between contracted nodes ``x`` and ``p`` (arrays)."""
+        return best[np.searchsorted(best_keys, np.minimum(x, p) * n_nodes + np.maximum(x, p))]
+
     g = _edge_graph(n_nodes, ends[best], length[best])
     dist, pred = dijkstra(g, indices=root, return_predecessors=True)
     in_tree = np.zeros(len(ie), dtype=bool)
     reached = np.flatnonzero((pred >= 0) & (np.arange(n_nodes) != root))
-    parent = pred[reached]
-    for x, p in zip(reached.tolist(), parent.tolist()):
-        in_tree[step_edge[(min(x, p), max(x, p))]] = True
+    in_tree[step_edge(reached, pred[reached])] = True
     # Dual graph over the shell's faces across interior non-tree edges, weighted by loop length (max tree).
     efaces = topo.edge_faces[ie]
     cand = ~in_tree
@@ -242,17 +246,22 @@ def _handle_cuts(cut: CutMesh, shell: int, connect_boundaries: bool = False) -> 
     fa, fb = efaces[cand].min(1), efaces[cand].max(1)
     dg = sp.coo_matrix((big - w + 1e-9, (fa, fb)), shape=(nf_all, nf_all)).tocsr()
     cot = minimum_spanning_tree(dg).tocoo()
-    cot_key = set(zip(np.minimum(cot.row, cot.col).tolist(), np.maximum(cot.row, cot.col).tolist()))
+    cot_key = np.sort(np.minimum(cot.row, cot.col).astype(np.int64) * nf_all + np.maximum(cot.row, cot.col))
+    cand_key = fa.astype(np.int64) * nf_all + fb
+    pos = np.minimum(np.searchsorted(cot_key, cand_key), max(len(cot_key) - 1, 0))
+    in_cotree = (cot_key[pos] == cand_key) if len(cot_key) else np.zeros(len(cand_key), dtype=bool)
+    # Each of the 2g leftover edges closes a loop: it and the tree paths from its two ends to the root.
     out: set[int] = set()
-    for i, a, b in zip(np.flatnonzero(cand).tolist(), fa.tolist(), fb.tolist()):
-        if (a, b) in cot_key:
-            continue
+    for i in np.flatnonzero(cand)[~in_cotree].tolist():
         out.add(int(ie[i]))
         for x in ends[i].tolist():
+            path = []
             while x != root and pred[x] >= 0:
-                p = int(pred[x])
-                out.add(int(ie[step_edge[(min(x, p), max(x, p))]]))
-                x = p
+                path.append((x, int(pred[x])))
+                x = path[-1][1]
+            if path:
+                xs, ps = np.asarray(path, dtype=np.int64).T
+                out.update(ie[step_edge(xs, ps)].tolist())
     return sorted(out)
 
 
@@ -320,7 +329,7 @@ def relief_cuts(mesh: Mesh, cut: CutMesh, shells: np.ndarray) -> np.ndarray:
     for s in np.asarray(shells, dtype=np.int64).tolist():
         in_shell = cut.shell_of_vertex[e[:, 0]] == s
         inner = in_shell & ~ct.boundary
-        bverts = np.unique(e[in_shell & ct.boundary])
+        bverts = unique(e[in_shell & ct.boundary])
         if not len(bverts) or not inner.any():
             continue
         g = _edge_graph(n_v, e[inner], np.maximum(lengths[inner], 1e-12))

@@ -20,6 +20,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import spsolve
 
+from .arrays import unique, unique_pairs
 from .cut import CutMesh
 from .distortion import jacobian_terms
 
@@ -183,7 +184,7 @@ def tutte(cut: CutMesh, shell: int) -> np.ndarray | None:
     uv = np.zeros((n, 2))
     uv[bnd] = np.stack([np.cos(t), np.sin(t)], 1)
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    e = np.unique(np.sort(e, axis=1), axis=0)
+    e = unique_pairs(np.sort(e, axis=1))
     adj = sp.coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])),
                         shape=(n, n)).tocsr()
     lap = sp.diags(np.asarray(adj.sum(1)).ravel()) - adj
@@ -213,7 +214,7 @@ def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.nda
         region[faces[region[faces].any(1)].reshape(-1)] = True
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     e = e[region[e].any(1)]
-    verts = np.unique(e)
+    verts = unique(e)
     free = region[verts]
     if free.all():
         return None
@@ -311,32 +312,49 @@ def folded_shells(cut: CutMesh, uv: np.ndarray) -> np.ndarray:
     return _flipped_shells(cut, uv, degenerate_faces(cut))
 
 
+def carry_uv(old: CutMesh, new: CutMesh, uv: np.ndarray) -> np.ndarray:
+    """``uv`` over the cut vertices of ``old`` moved onto ``new``, a cut of the same mesh with more seams: each
+    new cut vertex takes the UV of a face corner it holds (exact for every shell the extra seams did not touch)."""
+    out = np.zeros((len(new.vertices), 2))
+    out[new.faces.reshape(-1)] = uv[old.faces.reshape(-1)]
+    return out
+
+
 def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
-            slim_tolerance: float = 1e-3, slim_seconds: float | None = None) -> FlattenResult:
-    """Flatten every shell of ``cut``.
+            slim_tolerance: float = 1e-3, slim_seconds: float | None = None, shells: np.ndarray | None = None,
+            keep: FlattenResult | None = None, slim_work: int | None = None) -> FlattenResult:
+    """Flatten every shell of ``cut`` (or only ``shells``, the others keeping their map from ``keep``, a result
+    over the same cut: see :func:`carry_uv`; used when a few shells were re-cut, so the rest is not solved again).
 
     ``quality="preview"``: LSCM, with Tutte for shells where LSCM flips a face (or that contain zero-area
     faces). ``quality="final"``: the same start, then SLIM on the symmetric Dirichlet energy for up to
     ``slim_iterations`` iterations, stopping when the energy falls by less than ``slim_tolerance`` (relative).
     SLIM keeps every face's orientation, so the result has no flips; a shell SLIM would break keeps its start.
-    When a shell ``needs_disc`` the SLIM step is skipped (the caller cuts it and flattens again).
+    ``slim_work`` caps the SLIM work in face-iterations (see :func:`slim_cap`). When a shell ``needs_disc`` the
+    SLIM step is skipped (the caller cuts it and flattens again).
     """
     if quality not in ("preview", "final"):
         raise ValueError(f"quality must be 'preview' or 'final', got {quality!r}")
     t0 = time.perf_counter()
     n = cut.n_shells
+    sel = np.ones(n, dtype=bool)
+    if shells is not None:
+        sel[:] = False
+        sel[np.asarray(shells, dtype=np.int64)] = True
     degen = degenerate_faces(cut)
     has_degen = np.bincount(cut.shell_of_face, weights=degen, minlength=n) > 0
-    method = np.full(n, METHOD_LSCM, dtype=np.int64)
-    needs_disc = np.zeros(n, dtype=bool)
-    lscm_shells = np.flatnonzero(~has_degen)
+    method = np.full(n, METHOD_LSCM, dtype=np.int64) if keep is None else keep.method.copy()
+    needs_disc = np.zeros(n, dtype=bool) if keep is None else keep.needs_disc.copy()
+    method[sel] = METHOD_LSCM
+    needs_disc[sel] = False
+    lscm_shells = np.flatnonzero(~has_degen & sel)
     # Shells with holes are flattened as discs: each hole closed by a fan that is dropped afterwards.
     work = fill_holes(cut)
     n_real = len(cut.vertices)
     uv = lscm(work, lscm_shells)
-    uv = normalize_shells(work, uv)
+    uv = normalize_shells(work, uv, None if shells is None else np.flatnonzero(sel))
     bad = _flipped_shells(work, uv, degen)
-    bad |= has_degen
+    bad = (bad | has_degen) & sel
     loops = work.shell_stats["boundary_loops"]
     holes = cut.shell_stats["boundary_loops"] > 1
     for s in np.flatnonzero(bad & ~has_degen).tolist():
@@ -356,28 +374,49 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
         verts, _, _ = _sub(work, np.array([s]))
         uv[verts] = t
         method[s] = METHOD_TUTTE
-    uv = normalize_shells(cut, uv[:n_real])
+    uv = normalize_shells(cut, uv[:n_real], None if shells is None else np.flatnonzero(sel))
+    if keep is not None:
+        mine = sel[cut.shell_of_vertex]
+        uv[~mine] = keep.uv[~mine]
     start = FlattenResult(uv=uv, method=method, needs_disc=needs_disc, slim_iterations=0,
                           seconds={"lscm": time.perf_counter() - t0, "slim": 0.0})
     if quality == "final" and not needs_disc.any():
-        return refine(cut, start, slim_iterations, slim_tolerance, slim_seconds)
+        return refine(cut, start, slim_iterations, slim_tolerance, slim_seconds, shells, slim_work)
     return start
 
 
+def slim_cap(slim_iterations: int, slim_work: int | None, n_faces: int) -> int:
+    """SLIM iterations for one solve over ``n_faces`` faces: ``slim_iterations``, or fewer when a work budget
+    ``slim_work`` (face-iterations; None: none) is given: ``max(1, slim_work // n_faces)``. One SLIM iteration is
+    a sparse solve over all the faces, so this bounds SLIM's time by the mesh size, deterministically (unlike a
+    time limit, the same input always gives the same map). A size-aware quality: small meshes get every
+    iteration, a huge one at least one."""
+    if slim_work is None or n_faces <= 0 or slim_iterations <= 0:
+        return slim_iterations
+    return int(min(slim_iterations, max(1, slim_work // n_faces)))
+
+
 def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = 12,
-           slim_tolerance: float = 1e-3, slim_seconds: float | None = None) -> FlattenResult:
+           slim_tolerance: float = 1e-3, slim_seconds: float | None = None,
+           shells: np.ndarray | None = None, slim_work: int | None = None) -> FlattenResult:
     """SLIM refinement of a flip-free start (shells that need a disc or hold zero-area faces are kept).
-    ``slim_seconds``: stop iterating once this much time has gone (None: no limit)."""
+    ``slim_seconds``: stop iterating once this much time has gone (None: no limit); ``shells``: refine only
+    these (default all); ``slim_work``: see :func:`slim_cap`."""
     t1 = time.perf_counter()
     degen = degenerate_faces(cut)
     has_degen = np.bincount(cut.shell_of_face, weights=degen, minlength=cut.n_shells) > 0
     ok = ~start.needs_disc & ~has_degen & ~_flipped_shells(cut, start.uv, degen)
+    if shells is not None:
+        ok &= np.isin(np.arange(cut.n_shells), shells)
     deadline = None if slim_seconds is None else t1 + slim_seconds
-    uv, iters = _slim(cut, start.uv, np.flatnonzero(ok), slim_iterations, slim_tolerance, degen, deadline)
+    n_faces = np.bincount(cut.shell_of_face, minlength=cut.n_shells)
+    cap = slim_cap(slim_iterations, slim_work, int(n_faces[ok].sum()))
+    uv, iters = _slim(cut, start.uv, np.flatnonzero(ok), cap, slim_tolerance, degen, deadline)
     # A Tutte start is far from the optimum: give those shells as many iterations again in their own solve.
     far = ok & (start.method == METHOD_TUTTE)
-    if far.any() and iters >= slim_iterations:
-        uv, more = _slim(cut, uv, np.flatnonzero(far), slim_iterations, slim_tolerance, degen, deadline)
+    if far.any() and iters >= cap:
+        more_cap = slim_cap(slim_iterations, slim_work, int(n_faces[far].sum()))
+        uv, more = _slim(cut, uv, np.flatnonzero(far), more_cap, slim_tolerance, degen, deadline)
         iters += more
     method = start.method.copy()
     method[ok & (iters > 0)] = METHOD_SLIM

@@ -37,11 +37,16 @@ def _min_area_rotation(points: np.ndarray) -> np.ndarray:
     edges = np.roll(hull, -1, axis=0) - hull
     ang = np.unique(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2))
     c, s = np.cos(ang), np.sin(ang)
-    # Rotate by -ang: x' = c x + s y, y' = -s x + c y.
-    xs = hull[:, 0][None] * c[:, None] + hull[:, 1][None] * s[:, None]
-    ys = -hull[:, 0][None] * s[:, None] + hull[:, 1][None] * c[:, None]
-    w = xs.max(1) - xs.min(1)
-    h = ys.max(1) - ys.min(1)
+    # Rotate by -ang: x' = c x + s y, y' = -s x + c y; in blocks of angles, so a large hull (a fine shell's
+    # outline has thousands of hull vertices) never builds an angles x hull array of hundreds of MB.
+    w, h = np.empty(len(ang)), np.empty(len(ang))
+    step = max(1, 2 ** 22 // max(len(hull), 1))
+    for i in range(0, len(ang), step):
+        cb, sb = c[i:i + step, None], s[i:i + step, None]
+        xs = hull[:, 0][None] * cb + hull[:, 1][None] * sb
+        ys = -hull[:, 0][None] * sb + hull[:, 1][None] * cb
+        w[i:i + step] = xs.max(1) - xs.min(1)
+        h[i:i + step] = ys.max(1) - ys.min(1)
     k = int(np.argmin(w * h))
     rot = np.array([[c[k], s[k]], [-s[k], c[k]]])
     if w[k] > h[k]:

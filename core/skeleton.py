@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from .arrays import ranges, unique, unique_pairs
 from .mesh import Mesh, check_edge_array
 
 
@@ -41,7 +42,7 @@ class PolygonTopology:
         edge_ptr, edge_ids: CSR list of each polygon's edges (diagonals inside it excluded).
         edge_polygons: ``(E, 2)`` int64 the (up to two) polygons each edge bounds, ``-1`` where none.
         eligible: ``(E,)`` bool edges that can be seams (manifold interior, not a triangulation diagonal).
-        vertex_lists: the vertices of each polygon (Python lists, for the thinning loop).
+        vertex_ptr, vertex_ids: CSR list of each polygon's vertices.
     """
 
     polygon_of_face: np.ndarray
@@ -49,7 +50,17 @@ class PolygonTopology:
     edge_ids: np.ndarray
     edge_polygons: np.ndarray
     eligible: np.ndarray
-    vertex_lists: list
+    vertex_ptr: np.ndarray
+    vertex_ids: np.ndarray
+
+    def polygon_vertices(self, polygons: np.ndarray) -> dict[int, list[int]]:
+        """The vertices of each of ``polygons`` as Python lists (for the thinning loop, which touches only the
+        polygons next to candidate edges, so no mesh-sized list is built)."""
+        polygons = np.asarray(polygons, dtype=np.int64)
+        start, stop = self.vertex_ptr[polygons], self.vertex_ptr[polygons + 1]
+        flat = self.vertex_ids[ranges(start, stop - start)].tolist()
+        bounds = np.r_[0, np.cumsum(stop - start)].tolist()
+        return {p: flat[bounds[i]:bounds[i + 1]] for i, p in enumerate(polygons.tolist())}
 
     @property
     def n_polygons(self) -> int:
@@ -81,8 +92,7 @@ def polygon_topology(mesh: Mesh) -> PolygonTopology:
     pairs = np.stack([np.repeat(poly, 3), fe.reshape(-1)], 1)
     pairs = pairs[~diag[pairs[:, 1]]]
     n_e = max(topo.n_edges, 1)
-    pairs = np.unique(pairs[:, 0] * n_e + pairs[:, 1])
-    pairs = np.stack([pairs // n_e, pairs % n_e], 1)
+    pairs = unique_pairs(pairs)
     n_p = int(poly.max()) + 1 if n_f else 0
     ptr = np.zeros(n_p + 1, dtype=np.int64)
     np.cumsum(np.bincount(pairs[:, 0], minlength=n_p), out=ptr[1:])
@@ -93,15 +103,12 @@ def polygon_topology(mesh: Mesh) -> PolygonTopology:
     edge_polygons[pe[first, 1], 0] = pe[first, 0]
     second = ~first
     edge_polygons[pe[second, 1], 1] = pe[second, 0]
-    # Vertices of each polygon: unique (polygon, vertex) pairs from its faces.
-    n_vk = max(mesh.n_vertices, 1)
-    pv = np.unique(np.repeat(poly, 3) * n_vk + mesh.faces.reshape(-1))
-    pv = np.stack([pv // n_vk, pv % n_vk], 1)
-    bounds = np.searchsorted(pv[:, 0], np.arange(n_p + 1)).tolist()
-    flat = pv[:, 1].tolist()
-    vertex_lists = [flat[bounds[i]:bounds[i + 1]] for i in range(n_p)]
+    # Vertices of each polygon: unique (polygon, vertex) pairs from its faces, as CSR.
+    pv = unique_pairs(np.stack([np.repeat(poly, 3), mesh.faces.reshape(-1)], 1))
+    vptr = np.searchsorted(pv[:, 0], np.arange(n_p + 1))
     pt = PolygonTopology(polygon_of_face=poly, edge_ptr=ptr, edge_ids=pairs[:, 1].copy(),
-                         edge_polygons=edge_polygons, eligible=seam_eligible(mesh), vertex_lists=vertex_lists)
+                         edge_polygons=edge_polygons, eligible=seam_eligible(mesh), vertex_ptr=vptr,
+                         vertex_ids=pv[:, 1].copy())
     _CACHE[mesh] = pt
     return pt
 
@@ -143,7 +150,7 @@ def skeletonize(mesh: Mesh, candidates: np.ndarray, probabilities: np.ndarray, d
     ptr_l = ptr.tolist()
     nbr_v_l = nbr_v.tolist()
     nbr_e_l = nbr_e.tolist()
-    verts = np.unique(np.r_[a, b])
+    verts = unique(np.r_[a, b])
     verts_l = verts.tolist()
     # Everything below lives on the candidates only (dicts and sets), so the cost follows their number, not the
     # mesh size.
@@ -153,12 +160,12 @@ def skeletonize(mesh: Mesh, candidates: np.ndarray, probabilities: np.ndarray, d
     # Polygon fill counts: active edges per polygon vs the polygon's edge count.
     ep = pt.edge_polygons[ce]
     edge_poly = dict(zip(ce.tolist(), ep.tolist()))
-    touched = np.unique(ep[ep >= 0])
+    touched = unique(ep[ep >= 0])
     pc_arr = np.bincount(ep[ep >= 0], minlength=pt.n_polygons)[touched]
     ps_arr = np.diff(pt.edge_ptr)[touched]
     pc_l = dict(zip(touched.tolist(), pc_arr.tolist()))
     psize_l = dict(zip(touched.tolist(), ps_arr.tolist()))
-    poly_vertices = pt.vertex_lists
+    poly_vertices = pt.polygon_vertices(touched)
     # Filled polygons around each vertex: a polygon is around v when it has v as a corner.
     nfilled_l: dict[int, int] = {}
     for p in touched[pc_arr == ps_arr].tolist():

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra, minimum_spanning_tree
 
+from .arrays import unique
 from .cut import cut_mesh
 from .mesh import Mesh, check_edge_array, shell_labels
 
@@ -39,7 +40,7 @@ def steiner_tree_edges(n_nodes: int, edges: np.ndarray, weights: np.ndarray, ter
     of weight ``d(u) + w + d(v)``; the MST of the terminal graph of cheapest bridges; each MST edge expanded to
     its path; the MST of the union of paths; non-terminal leaves pruned.
     """
-    terminals = np.unique(np.asarray(terminals, dtype=np.int64))
+    terminals = unique(np.asarray(terminals, dtype=np.int64))
     if len(terminals) < 2 or not len(edges):
         return np.zeros(0, dtype=np.int64)
     edges = np.asarray(edges, dtype=np.int64)
@@ -66,23 +67,28 @@ def steiner_tree_edges(n_nodes: int, edges: np.ndarray, weights: np.ndarray, ter
     mst = minimum_spanning_tree(tg).tocoo()
     # Map the MST's terminal pairs back to their bridge edges.
     pair_to_bridge = {(int(a), int(b)): int(k) for a, b, k in zip(ta[first], tb[first], first)}
-    edge_index = {(int(a), int(b)): int(k) for a, b, k in zip(lo[keep], hi[keep], keep)}
-    chosen: set[int] = set()
+    # Edge lookup by vertex pair: ``keep`` is sorted by (lo, hi), so one searchsorted finds any pair.
+    keep_keys = lo[keep] * n_nodes + hi[keep]
+
+    def edge_index(pairs: list) -> np.ndarray:
+        p = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        return keep[np.searchsorted(keep_keys, p.min(1) * n_nodes + p.max(1))]
+
+    pairs: list[tuple[int, int]] = []
     for a, b in zip(mst.row.tolist(), mst.col.tolist()):
         k = pair_to_bridge[(min(a, b), max(a, b))]
         x, y = int(bu[k]), int(bv[k])
-        chosen.add(edge_index[(min(x, y), max(x, y))])
+        pairs.append((x, y))
         for z in (x, y):
             while pred[z] >= 0:
                 p = int(pred[z])
-                chosen.add(edge_index[(min(z, p), max(z, p))])
+                pairs.append((z, p))
                 z = p
-    ids = np.asarray(sorted(chosen), dtype=np.int64)
+    ids = unique(edge_index(pairs))
     # MST of the union (paths may overlap into cycles), then prune non-terminal leaves.
     ug = sp.coo_matrix((weights[ids], (edges[ids].min(1), edges[ids].max(1))), shape=(n_nodes, n_nodes)).tocsr()
     t = minimum_spanning_tree(ug).tocoo()
-    tree = {(min(a, b), max(a, b)) for a, b in zip(t.row.tolist(), t.col.tolist())}
-    ids = np.asarray([edge_index[k] for k in tree], dtype=np.int64)
+    ids = edge_index(np.stack([t.row, t.col], 1)) if t.nnz else np.zeros(0, dtype=np.int64)
     is_term = np.zeros(n_nodes, dtype=bool)
     is_term[terminals] = True
     while len(ids):
@@ -96,16 +102,18 @@ def steiner_tree_edges(n_nodes: int, edges: np.ndarray, weights: np.ndarray, ter
     return np.sort(ids)
 
 
-def preview_face_ratio(mesh: Mesh, seams: np.ndarray) -> np.ndarray:
+def preview_face_ratio(mesh: Mesh, seams: np.ndarray, faces: np.ndarray | None = None) -> np.ndarray:
     """``(F,)`` D_f of a quick map cut along ``seams``: the shells made flattenable (``core.cut.make_discs``),
     one LSCM solve, each shell scaled so its UV area equals its 3D area. Used only to weigh DST edges, so the
-    rare folded face of a raw LSCM map (|a_f| is used) is not repaired here."""
+    rare folded face of a raw LSCM map (|a_f| is used) is not repaired here. With ``faces`` (face ids) only the
+    shells holding them are solved (elsewhere D_f is meaningless)."""
     from .cut import make_discs
     from .distortion import face_distortion
     from .flatten import degenerate_faces, lscm, normalize_shells
 
     _, _, cut = make_discs(mesh, seams)
-    uv = normalize_shells(cut, lscm(cut, np.arange(cut.n_shells)))
+    shells = np.arange(cut.n_shells) if faces is None else unique(cut.shell_of_face[faces])
+    uv = normalize_shells(cut, lscm(cut, shells))
     uv = np.where(np.isfinite(uv), uv, 0.0)
     return face_distortion(mesh, uv[cut.faces], cut.shell_of_face)["r"]
 
@@ -131,7 +139,8 @@ def distortion_steiner_tree(mesh: Mesh, seams: np.ndarray, face_ratio: np.ndarra
     if not interior_seam.any():
         return seams
     if face_ratio is None:
-        face_ratio = preview_face_ratio(mesh, seams)
+        # Only the shells with interior seams get a Steiner tree, so only their D_f is needed.
+        face_ratio = preview_face_ratio(mesh, seams, ef[interior_seam, 0])
     separating = seams & ~interior_seam
     cm = cut_mesh(mesh, separating)
     ct = cm.topology
@@ -143,15 +152,15 @@ def distortion_steiner_tree(mesh: Mesh, seams: np.ndarray, face_ratio: np.ndarra
     cef = ct.edge_faces[re]
     w = np.maximum(1.0 - np.abs(face_ratio[cef[:, 0]] - face_ratio[cef[:, 1]]), min_weight)
     # One virtual node per shell joined to its boundary vertices at (almost) no cost.
-    bverts = np.unique(ct.edges[ct.edge_face_count == 1])
+    bverts = unique(ct.edges[ct.edge_face_count == 1])
     virtual = n_c + cm.shell_of_vertex[bverts]
     all_edges = np.r_[ct.edges[re], np.stack([bverts, virtual], 1)]
     all_w = np.r_[w, np.full(len(bverts), VIRTUAL_WEIGHT)]
     # Terminals: cut vertices of interior seams (each is one cut edge, joining two faces of one shell) ...
     term_edges = re[interior_seam[src[re]]]
-    terms = np.unique(ct.edges[term_edges])
+    terms = unique(ct.edges[term_edges])
     # ... plus the boundary of every shell that holds interior seams.
-    shells_with = np.unique(cm.shell_of_vertex[terms])
+    shells_with = unique(cm.shell_of_vertex[terms])
     has_boundary = np.zeros(cm.n_shells, dtype=bool)
     has_boundary[cm.shell_of_vertex[bverts]] = True
     terms = np.r_[terms, n_c + shells_with[has_boundary[shells_with]]]

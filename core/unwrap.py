@@ -8,22 +8,25 @@ Stages: cut along the seams and add the fewest cuts that make each shell flatten
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .cut import cut_mesh, effective_seams, make_discs, relief_cuts
 from .distortion import FIGURES, distortion_report, face_distortion, seam_length, shell_figures
 from .errors import GraphSeamError, MeshError
-from .flatten import METHOD_NAMES, flatten, folded_shells, refine
+from .flatten import METHOD_NAMES, carry_uv, flatten, folded_shells, refine
 from .mesh import Mesh, check_edge_array
 from .pack import PackOptions, pack, shelf_pack
 from .versioned import from_versioned_dict, to_versioned_dict
 
 UNWRAP_SCHEMA_VERSION = 1
 REPORT_KEYS = ("shells", "flips", "seam_length", "area_distortion", "log_area_distortion", "angle_distortion",
-               "l2_stretch", "symmetric_dirichlet", "utilization", "added_cut_edges", "seconds")
+               "l2_stretch", "symmetric_dirichlet", "utilization", "added_cut_edges", "slim_iterations", "seconds")
 
+
+SLIM_WORK = 2_500_000
+"""Default ``UnwrapOptions.slim_work``: SLIM face-iterations per solve (12 iterations up to ~210k faces)."""
 
 RELIEF_ROUNDS = 4
 """At most this many rounds of relief cuts for shells that flatten only with folded faces."""
@@ -44,6 +47,10 @@ class UnwrapOptions:
         rotate: turn shells to their minimum-area bounding box before packing (rotations only, never mirrors).
         slim_seconds: time limit for the SLIM iterations (None: none); the map stays flip-free whenever SLIM
             stops.
+        slim_work: size-aware SLIM budget in face-iterations (None: none): a solve over F faces runs at most
+            ``max(1, slim_work // F)`` iterations (``core.flatten.slim_cap``). The default leaves every mesh up to
+            ``SLIM_WORK / slim_iterations`` (about 210k) faces its full ``slim_iterations``; a 1M-face mesh
+            gets 2.
         packer: ``"xatlas"`` (tight), ``"shelf"`` (fast, for live previews) or ``"auto"`` (shelf for
             ``preview``, xatlas for ``final``).
     """
@@ -58,6 +65,7 @@ class UnwrapOptions:
     rotate: bool = True
     packer: str = "auto"
     slim_seconds: float | None = None
+    slim_work: int | None = SLIM_WORK
 
     def __post_init__(self):
         if self.quality not in ("preview", "final"):
@@ -70,6 +78,8 @@ class UnwrapOptions:
             raise GraphSeamError(f"packer must be 'auto', 'xatlas' or 'shelf', got {self.packer!r}")
         if self.slim_iterations < 0:
             raise GraphSeamError("slim_iterations must be >= 0")
+        if self.slim_work is not None and self.slim_work < 1:
+            raise GraphSeamError("slim_work must be >= 1 or None")
 
     def to_dict(self) -> dict:
         return to_versioned_dict(self, UNWRAP_SCHEMA_VERSION)
@@ -114,6 +124,15 @@ def _check_mesh(mesh: Mesh) -> None:
         raise MeshError(mesh.name, "vertex positions contain NaN or infinite values")
 
 
+def _flatten_again(old_cut, cut, fr, shells: np.ndarray, quality: str, options: UnwrapOptions):
+    """Flatten ``shells`` of ``cut``, a re-cut of ``old_cut`` whose extra seams lie inside those shells; every
+    other shell keeps its map from ``fr`` (everything is solved again if the shells themselves changed)."""
+    same = np.array_equal(cut.shell_of_face, old_cut.shell_of_face)
+    keep = replace(fr, uv=carry_uv(old_cut, cut, fr.uv)) if same else None
+    return flatten(cut, quality, options.slim_iterations, options.slim_tolerance, options.slim_seconds,
+                   shells=shells if same else None, keep=keep, slim_work=options.slim_work)
+
+
 def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions()) -> UnwrapResult:
     """Cut ``mesh`` along ``seams`` ``(E,)`` bool (over the canonical edges), flatten, measure and pack.
 
@@ -126,22 +145,26 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
     t = time.perf_counter()
     cut_seams, added, cut = make_discs(mesh, seams)
     seconds["cut"] = time.perf_counter() - t
-    fr = flatten(cut, options.quality, options.slim_iterations, options.slim_tolerance, options.slim_seconds)
+    fr = flatten(cut, options.quality, options.slim_iterations, options.slim_tolerance, options.slim_seconds,
+                 slim_work=options.slim_work)
     if fr.needs_disc.any():
         # A shell with holes would not flatten without flips: cut it into a disc and flatten again.
         t = time.perf_counter()
+        old_cut = cut
         cut_seams, more, cut = make_discs(mesh, cut_seams, shells=np.flatnonzero(fr.needs_disc),
                                           connect_boundaries=True)
         added = np.union1d(added, more)
         seconds["cut"] += time.perf_counter() - t
-        fr2 = flatten(cut, "preview")
+        # Only the re-cut shells are solved again; the others keep their map (shell ids do not change).
+        fr2 = _flatten_again(old_cut, cut, fr, np.flatnonzero(fr.needs_disc), "preview", options)
         fr2.seconds["lscm"] += fr.seconds["lscm"]
         fr = fr2
         if options.quality == "final":
-            fr = refine(cut, fr, options.slim_iterations, options.slim_tolerance, options.slim_seconds)
+            fr = refine(cut, fr, options.slim_iterations, options.slim_tolerance, options.slim_seconds,
+                        slim_work=options.slim_work)
     for _ in range(RELIEF_ROUNDS if options.quality == "final" else 0):
         # A shell that is a disc but still folds (a closed body opened by a two-edge cut, say) gets a slit from
-        # its boundary to its farthest point, and every shell is flattened again. Final quality only: the live
+        # its boundary to its farthest point, and those shells are flattened again. Final quality only: the live
         # preview stays fast and shows such folds (the app marks them); every exported map is final.
         folded = np.flatnonzero(folded_shells(cut, fr.uv))
         more = relief_cuts(mesh, cut, folded) if len(folded) else np.zeros(0, dtype=np.int64)
@@ -152,10 +175,11 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
         cut_seams = cut_seams.copy()
         cut_seams[more] = True
         added = np.union1d(added, more)
-        cut = cut_mesh(mesh, cut_seams)
+        old_cut, cut = cut, cut_mesh(mesh, cut_seams)
         seconds["cut"] += time.perf_counter() - t
         lscm_before, slim_before = fr.seconds["lscm"], fr.seconds.get("slim", 0.0)
-        fr = flatten(cut, options.quality, options.slim_iterations, options.slim_tolerance, options.slim_seconds)
+        # Only the folded shells are flattened again (a relief cut stays inside its shell: shell ids are kept).
+        fr = _flatten_again(old_cut, cut, fr, folded, options.quality, options)
         fr.seconds["lscm"] += lscm_before
         fr.seconds["slim"] = fr.seconds.get("slim", 0.0) + slim_before
     seconds.update(fr.seconds)
@@ -185,6 +209,7 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
         **{k: float(rep[k]) for k in FIGURES},
         "utilization": utilization,
         "added_cut_edges": int(len(added)),
+        "slim_iterations": int(fr.slim_iterations),
         "seconds": {k: round(float(v), 6) for k, v in seconds.items()},
         "global": {k: float(v) for k, v in rep["global"].items()},
     }

@@ -80,3 +80,34 @@ def test_normalize_mirrors_negative_shells():
     out = normalize_shells(cut, uv)
     assert (signed_areas(out, cut.faces) > 0).all()
     assert signed_areas(out, cut.faces).sum() == pytest.approx(1.0)
+
+
+def test_slim_cap_is_size_aware():
+    from core.flatten import slim_cap
+    assert slim_cap(12, None, 10**7) == 12
+    assert slim_cap(12, 2_500_000, 12_672) == 12
+    assert slim_cap(12, 2_500_000, 1_026_432) == 2
+    assert slim_cap(12, 2_500_000, 10**8) == 1
+    assert slim_cap(0, 2_500_000, 100) == 0
+
+
+def test_slim_budget_keeps_the_map_flip_free_and_reports_iterations():
+    from core.unwrap import UnwrapOptions, unwrap
+    g = _bumpy_grid(10)
+    seams = np.zeros(g.n_edges, bool)
+    full = unwrap(g, seams, UnwrapOptions(slim_work=None))
+    one = unwrap(g, seams, UnwrapOptions(slim_work=1))
+    assert one.report["slim_iterations"] == 1 <= full.report["slim_iterations"]
+    assert one.report["flips"] == full.report["flips"] == 0
+
+
+def test_flatten_only_some_shells_keeps_the_others():
+    from core.flatten import carry_uv
+    cube = uv_cube(3)
+    cut = cut_mesh(cube, cube.uv_seams)
+    base = flatten(cut, "preview")
+    again = flatten(cut, "preview", shells=np.array([0]), keep=base)
+    others = cut.shell_of_vertex != 0
+    assert np.array_equal(again.uv[others], base.uv[others])
+    assert np.allclose(again.uv, base.uv)
+    assert np.array_equal(carry_uv(cut, cut, base.uv), base.uv)
