@@ -41,7 +41,7 @@ def build_window(mesh_path: str | None = None, model_dir: str | None = None, int
     restored = offer_recovery and interactive and window.offer_recovery()
     if not restored:
         if mesh_path:
-            if not window.open_path(mesh_path):
+            if not window.open_path(mesh_path, wait=True):
                 window.open_demo()
         else:
             window.open_demo()

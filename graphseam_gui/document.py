@@ -55,6 +55,7 @@ class Document(QtCore.QObject):
     status = QtCore.Signal(str)
     error = QtCore.Signal(str)
     idle_changed = QtCore.Signal(bool)
+    opened = QtCore.Signal(str)  # the path of a file that became the document's mesh
     tool_changed = QtCore.Signal()
 
     def __init__(self, parent=None):
@@ -82,6 +83,7 @@ class Document(QtCore.QObject):
         self._stroke: list[edits.SeamEdit] = []
         self._stroke_base: np.ndarray | None = None
         self._update_generation = 0
+        self._open_generation = 0
         self._predict_generation = 0
         self._updates = ProcessWorker(self, name="graphseam-updates")  # post-processing + unwrap, off the UI process
         self._updates.start()
@@ -94,21 +96,48 @@ class Document(QtCore.QObject):
 
     # --- mesh and model ----------------------------------------------------------------------------------------
 
-    def open_mesh(self, path: str | Path) -> bool:
-        """Load ``path`` and make it the document's mesh; on a bad file emit :attr:`error` and keep the old one."""
-        try:
-            mesh = pipeline.load_mesh(path)
-            labels = pipeline.initial_labels(mesh)
-        except GraphSeamError as exc:
-            self.error.emit(str(exc))
+    def open_mesh(self, path: str | Path, wait: bool = False, msecs: int = 120000) -> bool:
+        """Load ``path`` in the worker process and make it the document's mesh (emits :attr:`opened`); on a bad
+        file emit :attr:`error` (the message names the file) and keep the current mesh.
+
+        Returns at once (True: loading started) unless ``wait``; then it processes events until the file is open
+        and returns whether it opened. A newer open, or any mesh set meanwhile, drops this one's result.
+        """
+        self._open_generation += 1
+        gen = self._open_generation
+        outcome: list[bool] = []
+        job = self._updates.submit(pipeline.open_job, str(path), channel="open")
+        job.signals.message.connect(lambda kind, payload, g=gen: outcome.append(self._on_opened(g, path, payload))
+                                    if kind == "done" else None)
+        job.signals.failed.connect(lambda message, g=gen: (outcome.append(False), self._on_open_failed(g, message)))
+        job.signals.finished.connect(self._emit_idle)
+        self.status.emit(f"opening {path} ...")
+        self._emit_idle()
+        if not wait:
+            return True
+        timer = QtCore.QElapsedTimer()
+        timer.start()
+        app = QtCore.QCoreApplication.instance()
+        while not outcome and timer.elapsed() < msecs:
+            app.processEvents(QtCore.QEventLoop.AllEvents, 20)
+            QtCore.QThread.msleep(2)
+        return bool(outcome and outcome[0])
+
+    def _on_opened(self, gen: int, path, payload) -> bool:
+        if gen != self._open_generation:
             return False
-        except Exception as exc:  # a reader bug must not take the window down; say what happened
-            self.error.emit(f"{path}: could not be opened ({type(exc).__name__}: {exc})")
-            return False
+        mesh, labels = payload
         self.set_mesh(mesh, Path(path), labels)
+        self.opened.emit(str(path))
         return True
 
+    def _on_open_failed(self, gen: int, message: str) -> None:
+        if gen == self._open_generation:
+            self.error.emit(message)
+            self.status.emit("")
+
     def set_mesh(self, mesh: Mesh, path: Path | None = None, labels: np.ndarray | None = None) -> None:
+        self._open_generation += 1  # a file still loading no longer replaces this mesh
         self.mesh = mesh
         self.mesh_path = path
         self.labels = None if labels is None else np.asarray(labels, dtype=bool).copy()

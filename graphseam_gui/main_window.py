@@ -66,6 +66,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.doc.status.connect(self.status_label.setText)
         self.doc.error.connect(self.show_error)
         self.doc.mesh_changed.connect(self._on_mesh)
+        self.doc.opened.connect(self._on_opened)
         self.doc.settings_changed.connect(self._sync_checks)
         self.doc.tool_changed.connect(self._sync_checks)
         self.doc.model_changed.connect(self._on_model)
@@ -117,11 +118,13 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # --- files -------------------------------------------------------------------------------------------------
 
-    def open_path(self, path: str | Path) -> bool:
-        if self.doc.open_mesh(path):
-            self.mesh_key = str(Path(path).resolve())
-            return True
-        return False
+    def open_path(self, path: str | Path, wait: bool = False) -> bool:
+        """Open a mesh file in the background (the window stays live); ``wait``: until it is open, returning
+        whether it opened. A bad file shows an error and keeps the current mesh."""
+        return self.doc.open_mesh(path, wait=wait)
+
+    def _on_opened(self, path: str) -> None:
+        self.mesh_key = str(Path(path).resolve())
 
     def open_demo(self) -> None:
         try:
@@ -316,7 +319,7 @@ class MainWindow(QtWidgets.QMainWindow):
             return False
         if saved.mesh_key.startswith("demo:"):
             self.open_demo()
-        elif not self.open_path(saved.mesh_key):
+        elif not self.open_path(saved.mesh_key, wait=True):
             return False
         if not saved.matches(self.doc.mesh):
             self.show_error(f"{saved.mesh_key}: the mesh changed since the edits were saved; not restored")

@@ -55,6 +55,18 @@ def load_mesh(path: str | Path) -> Mesh:
     return core_load_mesh(path)
 
 
+def open_job(emit, path: str) -> tuple[Mesh, np.ndarray | None]:
+    """Open a mesh file for the app (run in the worker process): the mesh and its initial labels. Any failure is
+    a :class:`~core.errors.GraphSeamError` whose message names the file."""
+    try:
+        mesh = load_mesh(path)
+        return mesh, initial_labels(mesh)
+    except GraphSeamError:
+        raise
+    except Exception as exc:  # a reader bug must not read as a crash; say which file and what happened
+        raise GraphSeamError(f"{path}: could not be opened ({type(exc).__name__}: {exc})") from exc
+
+
 def demo_mesh(seed: int = 0) -> Mesh:
     """The built-in demo character, labelled by construction (``mesh.uv_seams``)."""
     return demo.demo_character(seed)

@@ -105,7 +105,8 @@ class StyleSetModel(QtCore.QObject):
 
     @property
     def training(self) -> bool:
-        return self._runner.busy
+        """A retrain is running (until its outcome is reported, not until its process has gone)."""
+        return self._job is not None
 
     def retrain(self) -> bool:
         """Train a new model on every entry (the last one held out for validation when there are three or more)."""
@@ -127,9 +128,14 @@ class StyleSetModel(QtCore.QObject):
         job.signals.message.connect(self._on_message)
         job.signals.failed.connect(lambda msg: self._finish(f"failed: {msg}"))
         job.signals.cancelled.connect(lambda: self._finish("cancelled"))
-        job.signals.finished.connect(self._runner.stop)  # frees the trainer's memory (torch) until the next run
+        job.signals.finished.connect(self._release_trainer)
         self.training_started.emit()
         return True
+
+    def _release_trainer(self) -> None:
+        """Free the trainer process's memory (torch) until the next run, unless a new run already uses it."""
+        if not self._runner.busy:
+            self._runner.stop()
 
     def cancel(self) -> None:
         if self._job is not None:

@@ -100,15 +100,15 @@ def test_bad_file_shows_error_and_window_survives(qtbot, window, tmp_path, monke
     bad = tmp_path / "broken.obj"
     bad.write_bytes(b"v 0 0 0\nv 1 0 0\nf 1 2 9\n")
     mesh_before = window.doc.mesh
-    assert not window.open_path(bad)
+    assert not window.open_path(bad, wait=True)
     assert len(shown) == 1 and "broken.obj" in shown[0] and "out of range" in shown[0]
     assert window.doc.mesh is mesh_before and window.isVisible()
-    assert not window.open_path(tmp_path / "missing.ply")
+    assert not window.open_path(tmp_path / "missing.ply", wait=True)
     assert "file not found" in shown[-1]
     # still usable: a good file opens
     good = tmp_path / "tri.obj"
     good.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0.2\nf 1 2 3\nf 2 4 3\n")
-    assert window.open_path(good)
+    assert window.open_path(good, wait=True)
     assert window.doc.wait_idle(60000)
     assert window.doc.mesh.n_faces == 2 and window.doc.probabilities.shape == (5,)
 
@@ -120,8 +120,12 @@ def test_drop_a_mesh_file_opens_it(window, tmp_path):
     mime.setUrls([QtCore.QUrl.fromLocalFile(str(good))])
     event = QtGui.QDropEvent(QtCore.QPointF(10, 10), QtCore.Qt.CopyAction, mime, QtCore.Qt.LeftButton,
                              QtCore.Qt.NoModifier)
+    before = window.doc.mesh
     window.dropEvent(event)
+    assert window.doc.mesh is before  # read in the worker process: the window is not blocked meanwhile
+    assert window.doc.wait_idle(60000)
     assert window.doc.mesh.n_faces == 1 and Path(window.doc.mesh.name).name == "dropped.obj"
+    assert window.mesh_key == str(good.resolve())
 
 
 def test_screenshot_is_not_blank(window, tmp_path):
