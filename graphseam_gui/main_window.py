@@ -22,6 +22,7 @@ from .document import Document
 from .style_model import StyleSetModel
 from .style_panel import StylePanel
 from .uv_view import UVView
+from .workers import ProcessWorker
 from .view3d import MeshView
 
 AUTOSAVE_MS = 1000
@@ -38,6 +39,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.setWindowTitle("GraphSeam")
         self.setAcceptDrops(True)
         self.doc = Document(self)
+        self._exports = ProcessWorker(self, name="graphseam-export")  # started on the first export
         self.style = StyleSetModel(self.doc, parent=self)
         self.view3d = MeshView(self.doc)
         self.uv_view = UVView(self.doc)
@@ -151,39 +153,34 @@ class MainWindow(QtWidgets.QMainWindow):
         if path:
             self.style.open(path)
 
-    def _final_unwrap(self):
+    def export_uv(self, path: str | Path, wait: bool = False) -> bool:
+        """Write the current seams' final-quality UV map (OBJ or glTF/GLB) in the background."""
+        return self._export(pipeline.export_job, path, None, "UV map", wait)
+
+    def export_report(self, path: str | Path, wait: bool = False) -> bool:
+        """Write the JSON report of the current seams' final-quality UV map (plus TPR/FPR/F1 vs the labels)."""
+        extra = {k: v for k, v in self.doc.stats().items() if k in ("tpr", "fpr", "f1")}
+        return self._export(pipeline.report_job, path, extra, "report", wait)
+
+    def _export(self, fn, path, extra, what: str, wait: bool) -> bool:
+        """Run an export job (final unwrap + atomic write) in the export process: SLIM takes seconds on a big mesh
+        and the window must stay live. Returns at once (True: started) unless ``wait``; then whether it was
+        written."""
         doc = self.doc
         if doc.mesh is None or doc.seams is None:
-            return None
-        try:
-            return pipeline.unwrap(doc.mesh, doc.seams, "final")
-        except GraphSeamError as exc:
-            self.show_error(str(exc))
-            return None
-
-    def export_uv(self, path: str | Path) -> bool:
-        result = self._final_unwrap()
-        if result is None:
             return False
-        try:
-            pipeline.export_uv_map(path, self.doc.mesh, result)
-        except (GraphSeamError, OSError) as exc:
-            self.show_error(f"{path}: cannot export the UV map ({exc})")
-            return False
-        self.doc.status.emit(f"exported UV map to {path}")
-        return True
-
-    def export_report(self, path: str | Path) -> bool:
-        result = self._final_unwrap()
-        if result is None:
-            return False
-        report = {**result.report, **{k: v for k, v in self.doc.stats().items() if k in ("tpr", "fpr", "f1")}}
-        try:
-            pipeline.write_report(path, report)
-        except OSError as exc:
-            self.show_error(f"{path}: cannot write the report ({exc})")
-            return False
-        return True
+        args = (doc.mesh, doc.seams.copy(), str(path)) + (() if extra is None else (extra,))
+        job = self._exports.submit(fn, *args)
+        outcome: list[bool] = []
+        job.signals.message.connect(lambda kind, _p: (outcome.append(True), doc.status.emit(
+            f"exported {what} to {path}")) if kind == "done" else None)
+        job.signals.failed.connect(lambda message: (outcome.append(False), self.show_error(
+            message if str(path) in message else f"{path}: cannot export the {what} ({message})")))
+        doc.status.emit(f"exporting {what} to {path} ...")
+        if wait:
+            self._exports.wait(600000)
+            QtWidgets.QApplication.processEvents()
+        return bool(outcome and outcome[0]) if wait else True
 
     def export_uv_dialog(self) -> None:
         path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Export UV map", "", "OBJ (*.obj);;glTF (*.glb *.gltf)")
@@ -329,6 +326,8 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def closeEvent(self, event) -> None:
         self.style.shutdown()
+        self._exports.wait(600000)  # an export in progress is the user's file: let it finish
+        self._exports.stop()
         self.doc.shutdown()
         recovery.clear_recovery()  # a clean exit: nothing to recover
         self.view3d.close()

@@ -154,6 +154,28 @@ def write_report(path: str | Path, report: dict) -> None:
     atomic_write_json(path, _plain(report))
 
 
+def export_job(emit, mesh: Mesh, seams: np.ndarray, path: str) -> dict:
+    """File > Export UV map (run in the export process): the final-quality unwrap of ``seams``, written
+    atomically to ``path``; returns the report."""
+    result = unwrap(mesh, seams, "final")
+    try:
+        export_uv_map(path, mesh, result)
+    except OSError as exc:
+        raise GraphSeamError(f"{path}: {exc.strerror or exc}") from exc
+    return _plain(result.report)
+
+
+def report_job(emit, mesh: Mesh, seams: np.ndarray, path: str, extra: dict) -> dict:
+    """File > Export report (run in the export process): every figure of the final-quality unwrap of ``seams``
+    plus ``extra`` (TPR/FPR/F1 against the labels), written atomically to ``path`` as JSON."""
+    report = {**unwrap(mesh, seams, "final").report, **extra}
+    try:
+        write_report(path, report)
+    except OSError as exc:
+        raise GraphSeamError(f"{path}: {exc.strerror or exc}") from exc
+    return _plain(report)
+
+
 def _plain(obj):
     if isinstance(obj, dict):
         return {str(k): _plain(v) for k, v in obj.items()}

@@ -161,15 +161,25 @@ def test_export_uv_map_and_report(window, tmp_path):
     doc = window.doc
     set_threshold_for_some_seams(window)
     out = tmp_path / "map.obj"
-    assert window.export_uv(out)
+    assert window.export_uv(out, wait=True)
     back = load_mesh(out)
     assert np.array_equal(back.edges, doc.mesh.edges)
     # the exported map is split at (at least) the current seams
     assert not (doc.seams & ~back.uv_seams).any()
     report = tmp_path / "report.json"
-    assert window.export_report(report)
+    assert window.export_report(report, wait=True)
     data = json.loads(report.read_text())
     assert data["flips"] == 0 and data["shells"] >= 1 and "tpr" in data
+    # exports run in their own process: the call returns at once and the file appears when it is written
+    later = tmp_path / "later.glb"
+    assert window.export_uv(later) and not later.exists()
+    assert window._exports.wait(120000) and later.is_file()
+    # a file that cannot be written is an error naming it; the window stays usable
+    errors_before = len(window.errors)
+    assert not window.export_uv(tmp_path / "map.fbx", wait=True)
+    assert not window.export_report(report / "r.json", wait=True)  # its folder is a file
+    assert len(window.errors) == errors_before + 2
+    assert "map.fbx" in window.errors[-2] and "r.json" in window.errors[-1]
 
 
 def test_bad_model_folder_keeps_the_current_model(window, tmp_path):
