@@ -206,3 +206,32 @@ def test_a_crashed_worker_process_is_replaced_and_the_window_survives(window):
     assert doc._updates.pid not in (None, pid)
     assert np.array_equal(doc.seams, pipeline.postprocess(doc.mesh, doc.probabilities, doc.settings))
     assert doc.unwrap_result is not None and len(doc.unwrap_result.corner_uvs) == doc.mesh.n_faces
+
+
+def test_an_idle_window_does_not_render(window):
+    """Views render on change only (pyvistaqt's periodic auto-render is off: it cost 25-70 ms five times a second)."""
+    import time
+
+    before = (window.view3d.renders, window.uv_view.renders)
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        QtWidgets.QApplication.processEvents(QtCore.QEventLoop.AllEvents, 20)
+    assert (window.view3d.renders, window.uv_view.renders) == before
+    assert not window.view3d.plotter.render_timer.isActive()
+
+
+def test_multisampling_is_off_on_software_opengl_only(monkeypatch):
+    from graphseam_gui.plot_view import msaa_samples
+
+    class Window:
+        def __init__(self, renderer):
+            self.renderer = renderer
+
+        def ReportCapabilities(self):
+            return f"OpenGL vendor string:  Mesa\nOpenGL renderer string:  {self.renderer}\n"
+
+    monkeypatch.delenv("GRAPHSEAM_MSAA", raising=False)
+    assert msaa_samples(Window("llvmpipe (LLVM 15.0.6, 256 bits)")) == 0
+    assert msaa_samples(Window("NVIDIA GeForce RTX 4090/PCIe/SSE2")) is None  # pyvista's default stays
+    monkeypatch.setenv("GRAPHSEAM_MSAA", "4")
+    assert msaa_samples(Window("llvmpipe")) == 4
