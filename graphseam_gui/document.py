@@ -71,6 +71,7 @@ class Document(QtCore.QObject):
         self.shell_count = 0
         self.shell_of_face: np.ndarray | None = None
         self.unwrap_result = None
+        self.unwrap_seams: np.ndarray | None = None  # the seams unwrap_result was computed from
         self.selected_shell = -1
         self.model = None
         self.model_dir: Path | None = None
@@ -144,7 +145,7 @@ class Document(QtCore.QObject):
         self.probabilities = None
         self.seams = np.zeros(mesh.n_edges, dtype=bool)
         self.shell_count, self.shell_of_face = pipeline.shells(mesh, self.seams)
-        self.unwrap_result = None
+        self.unwrap_result = self.unwrap_seams = None
         self.selected_shell = -1
         self.undo_stack.clear()
         self._updates.put("mesh", mesh)
@@ -284,6 +285,7 @@ class Document(QtCore.QObject):
             result, seconds = payload
             self.timings["unwrap"] = seconds
             self.unwrap_result = result
+            self.unwrap_seams = self.seams  # the final seams of this job arrived just before its unwrap
             self.unwrap_changed.emit()
             self.status.emit(f"{self.shell_count} shells")
 

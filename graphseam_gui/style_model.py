@@ -65,7 +65,8 @@ class StyleSetModel(QtCore.QObject):
             return None
         seams = doc.seams.copy()
         try:
-            result = pipeline.unwrap(doc.mesh, seams, "preview")
+            shown = doc.unwrap_result if doc.unwrap_seams is doc.seams else None  # the UV view's map, if current
+            result = shown or pipeline.unwrap(doc.mesh, seams, "preview")
             default = Path(doc.mesh_path).stem if doc.mesh_path else doc.mesh.name
             entry = self.style_set.add(doc.mesh, seams, np.asarray(result.corner_uvs), name or default)
         except GraphSeamError as exc:
