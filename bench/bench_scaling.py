@@ -1,10 +1,14 @@
 """How post-processing and unwrapping scale with mesh size: ``python bench/bench_scaling.py [--max-faces N]``.
 
-The MakeHuman female1605 proxy (artist UVs) is midpoint-subdivided 1-4 times (12.7k, 50.7k, 203k, 811k faces);
-the artist seams carry over exactly. Seam probabilities are derived from them as in bench_unwrap.py (no trained
-model yet). Each stage is timed (median of 5 runs after a warm-up at 12.7k, 3 at 50.7k, 1 above; the unwrap stages by
-``unwrap``'s own timers) and its peak memory measured with tracemalloc in a separate pass (numpy and Python allocations; memory inside libigl and xatlas is not seen by
-tracemalloc, so the process's peak RSS is given too). Writes bench/results/scaling.md.
+The MakeHuman female1605 proxy (3168 faces, artist UVs) is subdivided to the issue's sizes: edges split in 2 (12.7k
+faces), then in 3 (114k), then in 3 again (1.03M); every triangle becomes n*n, corner UVs are interpolated, so the
+artist seams carry over exactly. Seam probabilities are derived from them as in bench_unwrap.py (no trained
+model yet). Each stage is timed (median of 5 runs after a warm-up below 20k faces, 3 below 200k, 1 above; the
+unwrap stages by ``unwrap``'s own timers) and its peak memory measured with tracemalloc in a separate pass (numpy
+and Python allocations; memory inside libigl and xatlas is not seen by tracemalloc, so the process's peak RSS
+after each size is given too). The unwrap runs at the default final quality, whose size-aware SLIM budget
+(``UnwrapOptions.slim_work``) sets the SLIM iterations per size; the table lists the iterations that ran.
+Writes bench/results/scaling.md.
 """
 
 from __future__ import annotations
@@ -26,17 +30,66 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from bench_unwrap import midpoint_subdivide, noisy_probabilities, table  # noqa: E402
+from bench_unwrap import noisy_probabilities, table  # noqa: E402
 from core.io import load_mesh  # noqa: E402
 from core.postprocess import PostprocessParams, merge_small_shells  # noqa: E402
 from core.skeleton import seam_eligible, skeletonize  # noqa: E402
 from core.steiner import distortion_steiner_tree  # noqa: E402
-from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
+from core.mesh import Mesh  # noqa: E402
+from core.unwrap import SLIM_WORK, UnwrapOptions, unwrap  # noqa: E402
 from tables import write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 STAGES = ("threshold", "skeleton", "merge", "dst", "cut", "lscm", "slim", "pack", "distortion")
 UNWRAP_STAGES = ("cut", "lscm", "slim", "pack", "distortion")
+SPLITS = (2, 3, 3)
+"""Edge splits per subdivision step: 3168 -> 12,672 -> 114,048 -> 1,026,432 faces."""
+
+
+def subdivide(mesh: Mesh, n: int) -> Mesh:
+    """Split every edge into ``n`` equal parts and every triangle into ``n * n`` (``n = 2``: midpoint
+    subdivision); corner UVs are interpolated linearly, so the UV map and its seams carry over exactly."""
+    topo = mesh.topology
+    v, e, f, fe = mesh.vertices, topo.edges, mesh.faces, topo.face_edges
+    nv, ne, nf = len(v), len(e), mesh.n_faces
+    # Lattice points (i, j), i + j <= n, of each face: barycentric weights (n-i-j, i, j) / n on its corners.
+    lattice = [(i, j) for i in range(n + 1) for j in range(n + 1 - i)]
+    index = {p: k for k, p in enumerate(lattice)}
+    bary = np.array([[n - i - j, i, j] for i, j in lattice], dtype=np.float64) / n
+    inner = [k for k, (i, j) in enumerate(lattice) if i > 0 and j > 0 and i + j < n]
+    gid = np.empty((nf, len(lattice)), dtype=np.int64)
+
+    def on_edge(k: int, t: int) -> np.ndarray:
+        # The point t/n of the way along face edge k (corner k -> k+1): edge points are shared by both faces.
+        ids = fe[:, k]
+        s = np.where(e[ids, 0] == f[:, k], t, n - t)
+        return nv + ids * (n - 1) + s - 1
+
+    for k, (i, j) in enumerate(lattice):
+        w = n - i - j
+        if max(i, j, w) == n:
+            gid[:, k] = f[:, 0 if w == n else 1 if i == n else 2]
+        elif j == 0:
+            gid[:, k] = on_edge(0, i)
+        elif w == 0:
+            gid[:, k] = on_edge(1, j)
+        elif i == 0:
+            gid[:, k] = on_edge(2, w)
+    gid[:, inner] = nv + ne * (n - 1) + np.arange(nf)[:, None] * len(inner) + np.arange(len(inner))
+    tris = []
+    for i in range(n):
+        for j in range(n - i):
+            tris.append((index[(i, j)], index[(i + 1, j)], index[(i, j + 1)]))
+            if i + j < n - 1:
+                tris.append((index[(i + 1, j)], index[(i + 1, j + 1)], index[(i, j + 1)]))
+    tris = np.array(tris)
+    t = (np.arange(1, n) / n)[None, :, None]
+    verts = np.r_[v, (v[e[:, 0], None] * (1 - t) + v[e[:, 1], None] * t).reshape(-1, 3),
+                  np.einsum("pk,fkd->fpd", bary[inner], v[f]).reshape(-1, 3)]
+    uv = None
+    if mesh.corner_uvs is not None:
+        uv = np.einsum("pk,fkd->fpd", bary, mesh.corner_uvs)[:, tris].reshape(-1, 3, 2)
+    return Mesh(verts, gid[:, tris].reshape(-1, 3), corner_uvs=uv, name=f"{Path(mesh.name).stem}-sub{nf * n * n}")
 
 
 def run_stages(mesh, p, params, measure):
@@ -52,8 +105,8 @@ def run_stages(mesh, p, params, measure):
 
 def main() -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--max-faces", type=int, default=1_000_000)
-    parser.add_argument("--trace-max-faces", type=int, default=300_000,
+    parser.add_argument("--max-faces", type=int, default=2_000_000)
+    parser.add_argument("--trace-max-faces", type=int, default=2_000_000,
                         help="skip the (slow) tracemalloc pass above this size")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
@@ -64,13 +117,11 @@ def main() -> int:
     params = PostprocessParams()
     mesh = load_mesh(src)
     rows, mem_rows = [], []
-    level = 0
-    while True:
-        mesh = midpoint_subdivide(mesh)
-        level += 1
+    for split in SPLITS:
+        mesh = subdivide(mesh, split)
         if mesh.n_faces > args.max_faces:
             break
-        runs = 5 if mesh.n_faces < 20_000 else 3 if mesh.n_faces < 100_000 else 1
+        runs = 5 if mesh.n_faces < 20_000 else 3 if mesh.n_faces < 200_000 else 1
         print(f"{mesh.n_faces} faces, {runs} run(s)...", file=sys.stderr)
         p = noisy_probabilities(mesh, mesh.uv_seams, seed=1)
         times = {k: [] for k in STAGES + ("unwrap",)}
@@ -104,27 +155,39 @@ def main() -> int:
         if mesh.n_faces <= args.trace_max_faces:
             run_stages(mesh, p, params, traced)
         total = sum(med[k] for k in ("threshold", "skeleton", "merge", "dst", "unwrap"))
-        rows.append([str(mesh.n_faces), str(runs)] + [f"{1000 * med[k]:.0f}" for k in STAGES]
-                    + [f"{total:.2f}", f"{statistics.median(cpu):.2f}", str(rep["flips"]), str(rep["shells"]), f"{rep['area_distortion']:.4f}",
-                       str(rep["added_cut_edges"])])
+        rows.append([str(mesh.n_faces), str(runs), str(rep["slim_iterations"])] + [f"{1000 * med[k]:.0f}" for k in STAGES]
+                    + [f"{total:.2f}", f"{statistics.median(cpu):.2f}", str(rep["flips"]), str(rep["shells"]),
+                       f"{rep['area_distortion']:.4f}", f"{rep['symmetric_dirichlet']:.3f}", str(rep["added_cut_edges"])])
+        print(rows[-1], file=sys.stderr)
         mem_rows.append([str(mesh.n_faces)] + [f"{peaks[k] / 2 ** 20:.0f}" if k in peaks else "-" for k in
                                                ("threshold", "skeleton", "merge", "dst", "unwrap")]
                         + [f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f}"])
     load = os.getloadavg()
+    big = [r for r in rows if int(r[0]) >= 1_000_000]
+    verdict = ("No row reached 1M faces (see --max-faces)." if not big else
+               f"**Target (issue 3): 1M faces end to end within 60 s on 2 cores: "
+               f"{'met' if float(big[-1][12]) <= 60 else 'not met'}** ({int(big[-1][0]):,} faces: "
+               f"{float(big[-1][12]):.1f} s wall, {float(big[-1][13]):.1f} s CPU, {big[-1][2]} SLIM iterations, "
+               f"{big[-1][14]} flips).")
     text = "\n".join([
         "# Scaling benchmark (bench/bench_scaling.py)",
         "",
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores shared with other engineers "
         f"working at the same time (load average at the end {load[0]:.1f}, {load[1]:.1f}, {load[2]:.1f}): **timings "
-        "are pessimistic**. Mesh: MakeHuman female1605 proxy midpoint-subdivided (artist seams kept exactly); "
+        "are pessimistic**. Mesh: MakeHuman female1605 proxy (3168 faces) subdivided, edges split in 2, then 3, "
+        "then 3 (artist seams kept exactly); "
         "probabilities derived from the artist seams (no trained model yet). Post-processing defaults "
         f"(threshold {params.threshold}, skeleton distance {params.skeleton_distance}, min shell "
-        f"{params.min_shell_faces}), final unwrap (LSCM + SLIM, xatlas packing).",
+        f"{params.min_shell_faces}), final unwrap (LSCM + SLIM, xatlas packing) with the default size-aware SLIM "
+        f"budget `slim_work={SLIM_WORK:_}` face-iterations per solve (at most `slim_iterations=12`; the "
+        "\"SLIM it.\" column is what ran, Tutte-started shells included).",
+        "",
+        verdict,
         "",
         "## Time per stage (ms; median of the given runs) and end to end (s)",
         "",
-        table(["faces", "runs"] + list(STAGES) + ["end to end s", "end to end CPU s", "flips", "shells", "area dist.", "added cuts"],
-              rows),
+        table(["faces", "runs", "SLIM it."] + list(STAGES) + ["end to end s", "end to end CPU s", "flips", "shells",
+                                                             "area dist.", "sym. Dirichlet", "added cuts"], rows),
         "",
         "## Peak memory per stage (MiB, tracemalloc: numpy + Python only) and process peak RSS",
         "",
