@@ -218,18 +218,23 @@ def main() -> int:
             app.processEvents(QtCore.QEventLoop.AllEvents, 5)
         timer.stop()
         gaps = np.diff(stamps) if len(stamps) > 1 else np.zeros(1)
+        loop_gaps.starts = np.asarray(stamps[:-1])  # when each gap began
         return gaps
 
     idle_gaps = loop_gaps(seconds=2.0)
     window.style.add_current("bench10k")
     window.style.train_config_overrides = {"max_epochs": args.retrain_epochs, "patience": args.retrain_epochs,
                                            "max_seconds": None}
-    outcome = []
+    outcome, epochs_at = [], []
     window.style.training_finished.connect(outcome.append)
+    window.style.training_progress.connect(lambda _e: epochs_at.append(time.perf_counter()))
     t0 = time.perf_counter()
     assert window.style.retrain()
     train_gaps = loop_gaps(until=lambda: bool(outcome))
     train_seconds = time.perf_counter() - t0
+    worst = np.argsort(train_gaps)[::-1][:3]
+    worst_text = ", ".join(f"{1000 * train_gaps[i]:.0f} ms at {loop_gaps.starts[i] - t0:.2f} s" for i in worst)
+    epochs_text = ", ".join(f"{t - t0:.2f}" for t in epochs_at)
 
     def med(xs):
         return statistics.median(xs) if xs else float("nan")
@@ -271,7 +276,8 @@ def main() -> int:
         f"of the UV view {1000 * med(render_uv):.0f} ms (medians).",
         f"Event loop (5 ms timer): idle max gap {1000 * idle_gaps.max():.0f} ms; during a {args.retrain_epochs}-epoch "
         f"retrain ({train_seconds:.1f} s, outcome {outcome[0] if outcome else '?'}) max gap "
-        f"{1000 * train_gaps.max():.0f} ms, 99th percentile {1000 * np.quantile(train_gaps, 0.99):.0f} ms.",
+        f"{1000 * train_gaps.max():.0f} ms, 99th percentile {1000 * np.quantile(train_gaps, 0.99):.0f} ms. "
+        f"Longest gaps: {worst_text} (after the click; epochs reported at {epochs_text} s).",
         "The app shows the seams before DST as soon as they exist (threshold, skeleton, small-shell merge) and "
         "replaces them with the DST seams when those are done; the final-seams row has the 300 ms UV target.",
     ]

@@ -1,8 +1,8 @@
 """The app's one document: mesh, labels, probabilities, settings, seams, unwrap result, model and undo history.
 
 Widgets read its attributes and subscribe to its signals; they never talk to each other. Heavy steps run off the
-UI thread: prediction on a worker thread (torch releases the interpreter lock), post-processing + unwrap in a worker
-process (pure Python/numpy work that would otherwise starve the UI thread). Every request bumps a generation number
+UI thread, in a worker process: opening files, prediction, post-processing and unwrapping (on a thread they held the
+interpreter lock long enough to starve the UI thread). Every request bumps a generation number
 and results of older generations are dropped, so the views always show the newest settings.
 
 Seams shown and unwrapped ("current seams") come from ``seam_source``: ``"prediction"`` (the post-processed model
@@ -22,7 +22,7 @@ from core.errors import GraphSeamError
 from core.mesh import Mesh
 
 from . import pipeline
-from .workers import Job, JobRunner, ProcessWorker, Ref
+from .workers import ProcessWorker, Ref
 
 DEBOUNCE_MS = 60
 TOOLS = ("view", "add", "erase", "path", "brush", "brush_erase")
@@ -85,10 +85,10 @@ class Document(QtCore.QObject):
         self._stroke_base: np.ndarray | None = None
         self._update_generation = 0
         self._open_generation = 0
+        self._closing = False
         self._predict_generation = 0
         self._updates = ProcessWorker(self, name="graphseam-updates")  # post-processing + unwrap, off the UI process
         self._updates.start()
-        self._predictions = JobRunner(1, self)
         self._debounce = QtCore.QTimer(self)
         self._debounce.setSingleShot(True)
         self._debounce.setInterval(DEBOUNCE_MS)
@@ -158,6 +158,7 @@ class Document(QtCore.QObject):
 
     def set_model(self, model, model_dir: Path | None = None) -> None:
         self.model = model
+        self._updates.put("model", model)
         self.model_dir = None if model_dir is None else Path(model_dir)
         self.model_changed.emit()
         if self.mesh is not None:
@@ -187,13 +188,11 @@ class Document(QtCore.QObject):
             return
         self._predict_generation += 1
         gen = self._predict_generation
-        job = Job(_predict_job, self.mesh, self.model,
-                  is_stale=lambda g=gen: g != self._predict_generation)
+        job = self._updates.submit(pipeline.predict_job, Ref("mesh"), Ref("model"), channel="predict")
         job.signals.message.connect(lambda kind, payload, g=gen: self._on_prediction(g, kind, payload))
         job.signals.failed.connect(self._on_failed)
         job.signals.finished.connect(self._emit_idle)
         self.status.emit("predicting seams...")
-        self._predictions.submit(job)
         self._emit_idle()
 
     def _on_prediction(self, gen: int, kind: str, payload) -> None:
@@ -290,23 +289,25 @@ class Document(QtCore.QObject):
             self.status.emit(f"{self.shell_count} shells")
 
     def _on_failed(self, message: str) -> None:
+        if self._closing:
+            return  # jobs stopped because the window closes: nothing to tell
         self.error.emit(message)
         self._emit_idle()
 
     @property
     def idle(self) -> bool:
-        return not (self._pending_update or self._updates.busy or self._predictions.busy)
+        return not (self._pending_update or self._updates.busy)
 
     def _emit_idle(self) -> None:
         self.idle_changed.emit(self.idle)
 
     def shutdown(self) -> None:
-        """Stop background work (the window is closing): the worker process ends, a running prediction finishes."""
+        """Stop background work (the window is closing): the worker process ends."""
+        self._closing = True
         self._update_generation += 1
         self._pending_update = False
         self._debounce.stop()
         self._updates.stop()
-        self._predictions.wait(30000)
 
     def wait_idle(self, msecs: int = 30000) -> bool:
         """Process events until no job is pending (for tests, screenshots and benchmarks)."""
@@ -455,10 +456,3 @@ class Document(QtCore.QObject):
             except GraphSeamError:
                 pass
         return out
-
-
-def _predict_job(emit, mesh, model):
-    timer = QtCore.QElapsedTimer()
-    timer.start()
-    probabilities = pipeline.predict(mesh, model)
-    return probabilities, timer.elapsed() / 1000.0

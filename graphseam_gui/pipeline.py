@@ -101,6 +101,13 @@ def predict(mesh: Mesh, model) -> np.ndarray:
     return probabilities
 
 
+def predict_job(emit, mesh: Mesh, model) -> tuple[np.ndarray, float]:
+    """The app's prediction (run in the worker process): probabilities and the seconds they took."""
+    start = time.perf_counter()
+    probabilities = predict(mesh, model)
+    return probabilities, time.perf_counter() - start
+
+
 # --- post-processing and unwrapping ----------------------------------------------------------------------------
 
 def postprocess(mesh: Mesh, probabilities: np.ndarray, settings: SeamSettings) -> np.ndarray:
@@ -230,12 +237,14 @@ def train(train_set, val_set, config: TrainConfig, progress=None, cancel=None):
         torch.set_num_threads(previous)
 
 
-def retrain_job(emit, style_root: str, config: TrainConfig, cancel, model_dir: str) -> tuple[str, str | None]:
+def retrain_job(emit, style_root: str, config: TrainConfig, cancel, model_dir: str) -> tuple:
     """The one-click retrain (run in the trainer process): train on every mesh of the style set at
     ``style_root`` (the last one held out for validation when there are three or more), emitting
     ``("progress", ProgressEvent)`` per epoch, and save the model to ``model_dir``.
 
-    Returns ``("done", model_dir)`` or ``("cancelled", None)``; nothing is written unless training finished.
+    Returns ``("done", model_dir, model)`` with the model as loaded back from ``model_dir`` (so what becomes
+    active is what was saved, and the window does not load it on its thread), or ``("cancelled", None, None)``;
+    nothing is written unless training finished.
     """
     from core.style_set import StyleSet
 
@@ -243,10 +252,10 @@ def retrain_job(emit, style_root: str, config: TrainConfig, cancel, model_dir: s
     train_set, val_set = (pairs[:-1], pairs[-1:]) if len(pairs) >= 3 else (pairs, [])
     result = train(train_set, val_set, config, progress=lambda event: emit("progress", event), cancel=cancel)
     if result.cancelled or cancel.cancelled:
-        return "cancelled", None
+        return "cancelled", None, None
     save_model(model_dir, result.model, {"style_set_meshes": [m.name for m, _ in train_set + val_set],
                                          "stop_reason": result.stop_reason, "train_seconds": result.seconds})
-    return "done", model_dir
+    return "done", model_dir, load_model(model_dir)
 
 
 def save_model(model_dir: str | Path, model, extra_metadata: dict | None = None) -> Path:

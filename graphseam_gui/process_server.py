@@ -4,7 +4,8 @@ Post-processing, unwrapping and retraining are pure Python/numpy work that holds
 stretches; on a thread they starve the UI thread (a 0 ms render timer fired 100+ ms late while the Distortion Steiner
 Tree ran). In this process they cannot. No Qt here: the child imports only what its jobs import.
 
-Messages from the parent (tuples over a ``multiprocessing`` pipe):
+Messages from the parent (tuples pickled with the standard pickler over a pipe; not ``Connection.send``, whose
+pickler lets torch share tensors through a socket handshake that only ``multiprocessing``'s own children pass):
 
 - ``("put", key, pickled)``: keep the value (e.g. the mesh) so later jobs can name it by :class:`Ref`;
 - ``("run", job_id, channel, fn, args)``: run ``fn(emit, *args)``; :class:`Ref` and :data:`CANCEL` arguments are
@@ -69,7 +70,7 @@ class _Inbox:
     def _read(self) -> None:
         while True:
             try:
-                msg = self.conn.recv()
+                msg = pickle.loads(self.conn.recv_bytes())
             except (EOFError, OSError):
                 msg = ("stop",)
             with self.ready:
@@ -107,7 +108,7 @@ def serve(incoming, outgoing) -> None:
     def send(msg) -> None:
         try:
             with send_lock:
-                outgoing.send(msg)
+                outgoing.send_bytes(pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL))
         except OSError:  # the parent is gone: nobody wants the result
             os._exit(0)
 

@@ -147,13 +147,8 @@ class StyleSetModel(QtCore.QObject):
             self.last_progress = payload
             self.training_progress.emit(payload)
         elif kind == "done":
-            outcome, model_dir = payload
+            outcome, model_dir, model = payload
             if outcome == "done":
-                try:
-                    model = pipeline.load_model(model_dir)
-                except GraphSeamError as exc:
-                    self._finish(f"failed: {exc}")
-                    return
                 self.doc.set_model(model, Path(model_dir))
                 try:
                     self.style_set.set_active_model(Path(model_dir).name)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 from PySide6 import QtCore, QtWidgets
 
 
@@ -97,27 +99,46 @@ class StylePanel(QtWidgets.QWidget):
     def _started(self) -> None:
         self.retrain_button.setEnabled(False)
         self.cancel_button.setEnabled(True)
-        self.progress.setRange(0, 0)  # busy until the first epoch reports
-        self.progress.setFormat("preparing graphs...")
+        # A still bar, not Qt's busy animation: every animation frame recomposes the whole window through OpenGL
+        # (the views are QOpenGLWidgets), which on a software renderer stalled the window by 0.1-0.6 s per frame
+        # while the trainer started.
+        with deferred_repaint(self.progress):
+            self.progress.setRange(0, 1)
+            self.progress.setValue(0)
+            self.progress.setFormat("preparing graphs...")
 
     def _progress(self, event) -> None:
         total = event.total or 0
-        self.progress.setRange(0, max(total, 1))
-        self.progress.setValue(event.done)
         m = event.metrics
         parts = [f"epoch {event.done}" + (f"/{total}" if total else "")]
         if "loss" in m:
             parts.append(f"loss {m['loss']:.4f}")
         if "val_f1" in m:
             parts.append(f"val F1 {m['val_f1']:.3f}")
-        self.progress.setFormat("  ".join(parts))
+        with deferred_repaint(self.progress):
+            self.progress.setRange(0, max(total, 1))
+            self.progress.setValue(event.done)
+            self.progress.setFormat("  ".join(parts))
 
     def _finished(self, outcome: str) -> None:
         self.cancel_button.setEnabled(False)
         self.retrain_button.setEnabled(self.sm.style_set is not None)
-        self.progress.setRange(0, 1)
-        self.progress.setValue(1 if outcome == "done" else 0)
-        self.progress.setFormat({"done": "trained: new model active",
-                                 "cancelled": "cancelled: previous model kept"}.get(outcome,
-                                                                                     "failed: previous model kept"))
+        with deferred_repaint(self.progress):
+            self.progress.setRange(0, 1)
+            self.progress.setValue(1 if outcome == "done" else 0)
+            self.progress.setFormat({"done": "trained: new model active",
+                                     "cancelled": "cancelled: previous model kept"}.get(
+                outcome, "failed: previous model kept"))
         self.refresh_models()
+
+
+@contextlib.contextmanager
+def deferred_repaint(widget):
+    """Changes inside repaint once, later. QProgressBar.setValue repaints synchronously, and next to the
+    QOpenGLWidget views every repaint makes Qt compose the whole window (20-45 ms on a software OpenGL): three of
+    them per epoch stalled the window by up to 160 ms during a retrain."""
+    widget.setUpdatesEnabled(False)
+    try:
+        yield
+    finally:
+        widget.setUpdatesEnabled(True)  # schedules one ordinary (deferred) update

@@ -1,9 +1,10 @@
-"""Background jobs: functions run on a QThreadPool or in a worker process, results delivered to the UI thread by
-signal.
+"""Background jobs: functions run in a worker process, results delivered to the UI thread by signal.
 
 A job's function receives ``emit(kind, payload)`` to hand partial results back (e.g. seams before the unwrap is
 done); its return value arrives as ``("done", value)``. Callers tag jobs with a generation number and drop results
-of stale generations, so a slow job never overwrites a newer one.
+of stale generations, so a slow job never overwrites a newer one. Why processes and not threads: the app's heavy
+steps are Python/numpy code that holds the interpreter lock for tens of milliseconds at a time; on a thread they
+delayed the UI thread's 0 ms render timer by 100+ ms and stalled the window for up to 0.7 s during a retrain.
 """
 
 from __future__ import annotations
@@ -14,18 +15,14 @@ import queue
 import subprocess
 import sys
 import threading
-import traceback
 from multiprocessing.connection import Connection
 from pathlib import Path
 
 from PySide6 import QtCore
 
-from core.errors import GraphSeamError
-from core.progress import Cancelled
-
 from .process_server import CANCEL, Ref
 
-__all__ = ["CANCEL", "Job", "JobRunner", "JobSignals", "ProcessJob", "ProcessWorker", "Ref"]
+__all__ = ["CANCEL", "JobSignals", "ProcessJob", "ProcessWorker", "Ref"]
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -37,64 +34,8 @@ class JobSignals(QtCore.QObject):
     finished = QtCore.Signal()
 
 
-class Job(QtCore.QRunnable):
-    """Runs ``fn(emit, *args)`` off the UI thread."""
-
-    def __init__(self, fn, *args, is_stale=None):
-        super().__init__()
-        self.is_stale = is_stale
-        self.setAutoDelete(False)
-        self.fn = fn
-        self.args = args
-        self.signals = JobSignals()
-        self.started = False
-
-    def run(self) -> None:
-        self.started = True
-        try:
-            if self.is_stale is not None and self.is_stale():
-                return  # superseded while queued: skip the work
-            value = self.fn(self._emit, *self.args)
-            self.signals.message.emit("done", value)
-        except Cancelled:
-            self.signals.cancelled.emit()
-        except GraphSeamError as exc:
-            self.signals.failed.emit(str(exc))
-        except Exception as exc:  # a bug in a stage must not take the window down
-            traceback.print_exc()
-            self.signals.failed.emit(f"{type(exc).__name__}: {exc}")
-        finally:
-            self.signals.finished.emit()
-
-    def _emit(self, kind: str, payload) -> None:
-        self.signals.message.emit(kind, payload)
-
-
-class JobRunner(QtCore.QObject):
-    """A pool of one or more threads that keeps references to running jobs until they finish."""
-
-    def __init__(self, threads: int = 1, parent=None):
-        super().__init__(parent)
-        self.pool = QtCore.QThreadPool(self)
-        self.pool.setMaxThreadCount(threads)
-        self._jobs: set[Job] = set()
-
-    def submit(self, job: Job) -> Job:
-        job.signals.finished.connect(lambda j=job: self._jobs.discard(j))
-        self._jobs.add(job)
-        self.pool.start(job)
-        return job
-
-    @property
-    def busy(self) -> bool:
-        return bool(self._jobs)
-
-    def wait(self, msecs: int = 30000) -> bool:
-        return self.pool.waitForDone(msecs)
-
-
 class ProcessJob(QtCore.QObject):
-    """The UI side of one job run by a :class:`ProcessWorker`: the same signals as :class:`Job`."""
+    """The UI side of one job run by a :class:`ProcessWorker`: its ``signals`` carry what the job emits."""
 
     def __init__(self, job_id: int, channel: str | None, parent=None):
         super().__init__(parent)
@@ -223,7 +164,7 @@ class ProcessWorker(QtCore.QObject):
         """Writer thread: queued messages -> the child, in order; ``None`` ends it."""
         while (msg := outbox.get()) is not None:
             try:
-                conn.send(msg)
+                conn.send_bytes(pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL))
             except OSError:
                 break  # the child is gone: its reader fails the held jobs, the next submit starts a new one
         conn.close()
@@ -232,21 +173,25 @@ class ProcessWorker(QtCore.QObject):
         """Reader thread: child messages -> the job's signals (queued to the UI thread)."""
         while True:
             try:
-                msg = conn.recv()
+                msg = pickle.loads(conn.recv_bytes())
             except (EOFError, OSError):
                 break
             kind, job_id = msg[0], msg[1]
             job = self._jobs.get(job_id)
             if job is None:
                 continue
-            if kind == "message":
-                job.signals.message.emit(msg[2], msg[3])
-            elif kind == "failed":
-                job.signals.failed.emit(msg[2])
-            elif kind == "cancelled":
-                job.signals.cancelled.emit()
-            elif kind == "finished":
-                job.signals.finished.emit()
+            try:
+                if kind == "message":
+                    job.signals.message.emit(msg[2], msg[3])
+                elif kind == "failed":
+                    job.signals.failed.emit(msg[2])
+                elif kind == "cancelled":
+                    job.signals.cancelled.emit()
+                elif kind == "finished":
+                    job.signals.finished.emit()
+            except RuntimeError:  # the Qt side is gone (the app is exiting): nobody to tell
+                proc.stopping = True
+                break
         conn.close()
         code = proc.wait()
         if getattr(proc, "stopping", False):
