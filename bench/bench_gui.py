@@ -143,7 +143,7 @@ def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--mesh")
-    parser.add_argument("--retrain-epochs", type=int, default=4)
+    parser.add_argument("--retrain-epochs", type=int, default=20)
     args = parser.parse_args()
 
     import numpy as np
@@ -254,9 +254,10 @@ def main() -> int:
         "# GUI responsiveness (bench/bench_gui.py)",
         "",
         f"Mesh: {mesh_what}: {mesh.n_faces} faces, {mesh.n_edges} edges. Model: {model_what}.",
-        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores shared with other engineers "
-        f"working at the same time (load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end), so "
-        "these times are pessimistic. Rendering: Xvfb + Mesa software OpenGL. "
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, no GPU (load average "
+        f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end, this benchmark's own processes included). "
+        "Rendering: Xvfb + Mesa software OpenGL (llvmpipe), where every repaint of the window is composed in "
+        "software. "
         f"Medians of {args.runs} runs (2x{args.runs} slider moves) after a warm-up.",
         "",
         "| measure | median (ms) | target (ms) | meets | runs |",
