@@ -6,6 +6,7 @@ files, and autosaves seam edits for crash recovery.
 
 from __future__ import annotations
 
+import gc
 import sys
 from pathlib import Path
 
@@ -79,6 +80,10 @@ class MainWindow(QtWidgets.QMainWindow):
         self._autosave_timer.timeout.connect(self.autosave)
         self.style.open(style_root or recovery.app_home() / "style_set")
         self.resize(1600, 1000)
+        # ~580k objects (torch, VTK, Qt, numpy modules) exist by now and live as long as the app; a full garbage
+        # collection scanning them took 310-330 ms, an occasional stall of the whole window. Frozen, they are
+        # skipped (and still freed by reference counting).
+        gc.freeze()
 
     def _dock(self, title: str, widget, area) -> QtWidgets.QDockWidget:
         dock = QtWidgets.QDockWidget(title, self)

@@ -235,3 +235,12 @@ def test_multisampling_is_off_on_software_opengl_only(monkeypatch):
     assert msaa_samples(Window("NVIDIA GeForce RTX 4090/PCIe/SSE2")) is None  # pyvista's default stays
     monkeypatch.setenv("GRAPHSEAM_MSAA", "4")
     assert msaa_samples(Window("llvmpipe")) == 4
+
+
+def test_long_lived_objects_are_frozen_out_of_garbage_collection(window):
+    """A full collection over the ~580k objects of torch/VTK/Qt took over 300 ms: a stall of the whole window.
+    The window freezes them at start, so a collection scans only what the session made since."""
+    import gc
+
+    assert gc.get_freeze_count() > 100_000
+    assert len(gc.get_objects()) < 100_000
