@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import shutil
 import statistics
 import sys
@@ -155,7 +154,7 @@ def main() -> int:
     mdir, model_what = model_dir(tmp)
 
     from graphseam_gui.main_window import MainWindow
-    from tables import write_table
+    from tables import machine_line, write_table
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication([])
     window = MainWindow(interactive=False, style_root=tmp / "style")
@@ -239,7 +238,6 @@ def main() -> int:
     def med(xs):
         return statistics.median(xs) if xs else float("nan")
 
-    load = os.getloadavg()
     render_3d = probe.render_seconds.get("seams_at", [])
     render_uv = probe.render_seconds.get("uv_at", [])
     rows = [
@@ -254,9 +252,7 @@ def main() -> int:
         "# GUI responsiveness (bench/bench_gui.py)",
         "",
         f"Mesh: {mesh_what}: {mesh.n_faces} faces, {mesh.n_edges} edges. Model: {model_what}.",
-        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, no GPU (load average "
-        f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at the end, this benchmark's own processes included). "
-        "Rendering: Xvfb + Mesa software OpenGL (llvmpipe), where every repaint of the window is composed in "
+        f"Machine: {machine_line()}; no GPU. Rendering: Xvfb + Mesa software OpenGL (llvmpipe), where every repaint of the window is composed in "
         "software. "
         f"Medians of {args.runs} runs (2x{args.runs} slider moves) after a warm-up.",
         "",

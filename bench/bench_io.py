@@ -6,8 +6,6 @@ Prints a markdown table and writes it to bench/results/io.md. Timings are median
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import sys
 import tempfile
 import warnings
@@ -21,7 +19,7 @@ from core.io.gltf import write_gltf  # noqa: E402
 from core.io.obj import write_obj  # noqa: E402
 from core.io.ply import write_ply  # noqa: E402
 from core.labels import load_seam_labels, save_seam_labels  # noqa: E402
-from tables import median_seconds, write_table  # noqa: E402
+from tables import machine_line, median_seconds, write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 CASES = [
@@ -63,13 +61,10 @@ def main() -> int:
             same = all((load_mesh(p).uv_seams == seams).all() for p in (glb, ply, obj))
             rows.append((f"{Path(rel).name}" + (f" ({group})" if group else ""), mesh.n_faces, int(seams.sum()),
                          load, w_glb, r_glb, w_ply, r_ply, w_obj, w_side, r_side, same))
-    load_avg = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     lines = [
         f"# Mesh I/O timings (ms, median of {args.runs} runs after a warm-up)",
         "",
-        f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
-        f"1-min load average {load_avg:.1f} while measuring. The cores are shared with other engineers working at "
-        "the same time, so these timings are pessimistic.",
+        f"Machine: {machine_line()}.",
         "",
         "| mesh | triangles | seams | load source | write .glb | read .glb | write .ply | read .ply | write .obj "
         "| save sidecar | load sidecar | seams identical after each round trip |",

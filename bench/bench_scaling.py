@@ -14,8 +14,6 @@ Writes bench/results/scaling.md.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import resource
 import statistics
 import sys
@@ -37,7 +35,7 @@ from core.skeleton import seam_eligible, skeletonize  # noqa: E402
 from core.steiner import distortion_steiner_tree  # noqa: E402
 from core.mesh import Mesh  # noqa: E402
 from core.unwrap import SLIM_WORK, UnwrapOptions, unwrap  # noqa: E402
-from tables import write_table  # noqa: E402
+from tables import machine_line, write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 STAGES = ("threshold", "skeleton", "merge", "dst", "cut", "lscm", "slim", "pack", "distortion")
@@ -162,7 +160,6 @@ def main() -> int:
         mem_rows.append([str(mesh.n_faces)] + [f"{peaks[k] / 2 ** 20:.0f}" if k in peaks else "-" for k in
                                                ("threshold", "skeleton", "merge", "dst", "unwrap")]
                         + [f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f}"])
-    load = os.getloadavg()
     big = [r for r in rows if int(r[0]) >= 1_000_000]
     verdict = ("No row reached 1M faces (see --max-faces)." if not big else
                f"**Target (issue 3): 1M faces end to end within 60 s on 2 cores: "
@@ -172,9 +169,7 @@ def main() -> int:
     text = "\n".join([
         "# Scaling benchmark (bench/bench_scaling.py)",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores shared with other engineers "
-        f"working at the same time (load average at the end {load[0]:.1f}, {load[1]:.1f}, {load[2]:.1f}): **timings "
-        "are pessimistic**. Mesh: MakeHuman female1605 proxy (3168 faces) subdivided, edges split in 2, then 3, "
+        f"Machine: {machine_line()}. Mesh: MakeHuman female1605 proxy (3168 faces) subdivided, edges split in 2, then 3, "
         "then 3 (artist seams kept exactly); "
         "probabilities derived from the artist seams (no trained model yet). Post-processing defaults "
         f"(threshold {params.threshold}, skeleton distance {params.skeleton_distance}, min shell "

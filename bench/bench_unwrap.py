@@ -14,8 +14,6 @@ incomplete, as a network's is. The first mesh is the MakeHuman body decimated to
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import sys
 import time
@@ -37,7 +35,7 @@ from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
 from core.checkpoint import load_model  # noqa: E402
 from core.decimate import decimate  # noqa: E402
 from core.predict import predict  # noqa: E402
-from tables import write_table  # noqa: E402
+from tables import machine_line, write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 
@@ -233,13 +231,10 @@ def main() -> int:
         print("../shared/data is absent; nothing to benchmark", file=sys.stderr)
         return 1
     params = PostprocessParams()
-    load = os.getloadavg()
     lines = [
         "# Unwrap benchmark (bench/bench_unwrap.py)",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores shared with other engineers "
-        f"working at the same time (load average {load[0]:.1f}, {load[1]:.1f}, {load[2]:.1f}): **timings are "
-        f"pessimistic**. Python {platform.python_version()}. Timings: median of {args.runs} runs after a warm-up "
+        f"Machine: {machine_line()}. Timings: median of {args.runs} runs after a warm-up "
         "(xatlas and the full pipeline: median of up to 3). Post-processing: "
         f"threshold {params.threshold}, skeleton distance {params.skeleton_distance}, min shell "
         f"{params.min_shell_faces} faces. Distortion figures per ../shared/docs/metrics.md (per-shell scaling; "

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import platform
 import sys
 import time
 from dataclasses import replace
@@ -33,7 +31,7 @@ from core.predict import predict  # noqa: E402
 from core.training import train  # noqa: E402
 from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
 
-from tables import RESULTS, write_table  # noqa: E402
+from tables import RESULTS, machine_line, write_table  # noqa: E402
 BENCH_DATA = ROOT / "bench" / "data"
 MH10000_DIR = BENCH_DATA / "mh10000"
 MODELS_DIR = BENCH_DATA / "exp_models"
@@ -48,11 +46,7 @@ UV_OPTIONS = UnwrapOptions(quality="final", pack=False)
 
 
 def machine_note() -> str:
-    load = os.getloadavg()
-    return (f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, torch "
-            f"{torch.__version__} with {torch.get_num_threads()} threads; load average {load[0]:.1f} / {load[1]:.1f} "
-            f"/ {load[2]:.1f} (1/5/15 min) at the end of the run. The 2 cores were shared with other engineers' "
-            "jobs, so every time here is pessimistic.")
+    return f"{machine_line()}; torch {torch.__version__} with {torch.get_num_threads()} threads."
 
 
 def pairs(meshes) -> list:

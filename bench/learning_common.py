@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -15,17 +13,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 DATA = ROOT.parent / "shared" / "data" / "makehuman"
 
-from tables import RESULTS, median_seconds, write_table  # noqa: E402,F401
+from tables import RESULTS, machine_line, median_seconds, write_table  # noqa: E402,F401
 from core.metrics import best_tpr_at_fpr, confusion, rates, summed  # noqa: E402
 from core.predict import predict  # noqa: E402
 
 
 def machine_note() -> str:
-    load = os.getloadavg()
-    return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__} "
-            f"with {torch.get_num_threads()} threads; load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} "
-            "(1/5/15 min) when the run ended. The cores were shared with other engineers' jobs during the run, "
-            "so absolute timings are pessimistic.")
+    return f"{machine_line()}; torch {torch.__version__} with {torch.get_num_threads()} threads."
 
 
 def body_split(n_train: int, n_val: int, n_test: int, seed: int = 2026):
