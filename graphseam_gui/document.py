@@ -110,7 +110,9 @@ class Document(QtCore.QObject):
         job = self._updates.submit(pipeline.open_job, str(path), channel="open")
         job.signals.message.connect(lambda kind, payload, g=gen: outcome.append(self._on_opened(g, path, payload))
                                     if kind == "done" else None)
-        job.signals.failed.connect(lambda message, g=gen: (outcome.append(False), self._on_open_failed(g, message)))
+        job.signals.failed.connect(lambda message, g=gen: (outcome.append(False),
+                                                           self._on_open_failed(g, path, message)))
+        job.signals.finished.connect(lambda: outcome.append(False))  # superseded: no result (a no-op after one)
         job.signals.finished.connect(self._emit_idle)
         self.status.emit(f"opening {path} ...")
         self._emit_idle()
@@ -132,10 +134,12 @@ class Document(QtCore.QObject):
         self.opened.emit(str(path))
         return True
 
-    def _on_open_failed(self, gen: int, message: str) -> None:
-        if gen == self._open_generation:
-            self.error.emit(message)
-            self.status.emit("")
+    def _on_open_failed(self, gen: int, path, message: str) -> None:
+        if gen != self._open_generation or self._closing:
+            return
+        # the reader's errors name the file; a crash of the worker process does not
+        self.error.emit(message if str(path) in message else f"{path}: could not be opened ({message})")
+        self.status.emit("")
 
     def set_mesh(self, mesh: Mesh, path: Path | None = None, labels: np.ndarray | None = None) -> None:
         self._open_generation += 1  # a file still loading no longer replaces this mesh

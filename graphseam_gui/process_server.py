@@ -8,9 +8,10 @@ Messages from the parent (tuples pickled with the standard pickler over a pipe; 
 pickler lets torch share tensors through a socket handshake that only ``multiprocessing``'s own children pass):
 
 - ``("put", key, pickled)``: keep the value (e.g. the mesh) so later jobs can name it by :class:`Ref`;
-- ``("run", job_id, channel, fn, args)``: run ``fn(emit, *args)``; :class:`Ref` and :data:`CANCEL` arguments are
-  replaced by the stored value and by the job's :class:`~core.progress.CancelToken`;
-- ``("cancel", job_id)``; ``("stop",)``.
+- ``("run", job_id, channel, pickled (fn, args))``: run ``fn(emit, *args)``; :class:`Ref` and :data:`CANCEL`
+  arguments are replaced by the stored value and by the job's :class:`~core.progress.CancelToken`. The payload is
+  unpickled inside the job, so one that cannot be read here fails that job, with a message, and nothing else;
+- ``("cancel", job_id)``; ``("stop",)``: queued jobs are dropped, a running one stops at its next ``emit``.
 
 Messages back: ``("message", job_id, kind, payload)`` for each ``emit`` and ``("message", job_id, "done", value)``
 for the return value, ``("failed", job_id, text)``, ``("cancelled", job_id)``, and ``("finished", job_id)`` last for every job, also a skipped
@@ -53,8 +54,16 @@ CANCEL = _CancelArgument()
 """An argument that stands for the job's cancel token (set by the parent's ``cancel(job_id)``)."""
 
 
-class Superseded(Exception):
-    """A newer job on the same channel is waiting: this one's results would be dropped anyway."""
+class Superseded(BaseException):
+    """A newer job on the same channel is waiting (or the worker is stopping): this one's results would be dropped
+    anyway. A BaseException, so a job's own ``except Exception`` cannot swallow it."""
+
+
+class _Broken:
+    """A stored value that could not be unpickled here: jobs that name it fail with ``message``."""
+
+    def __init__(self, message: str):
+        self.message = message
 
 
 class _Inbox:
@@ -65,17 +74,25 @@ class _Inbox:
         self.items: collections.deque = collections.deque()
         self.ready = threading.Condition()
         self.cancels: dict[int, CancelToken] = {}
+        self.stopping = False
         threading.Thread(target=self._read, daemon=True, name="graphseam-inbox").start()
 
     def _read(self) -> None:
         while True:
             try:
-                msg = pickle.loads(self.conn.recv_bytes())
+                msg = pickle.loads(self.conn.recv_bytes())  # plain tuples; job payloads stay bytes until run
             except (EOFError, OSError):
                 msg = ("stop",)
+            except Exception as exc:  # a message this side cannot read: say so, keep reading
+                print(f"graphseam worker: unreadable message ({type(exc).__name__}: {exc})", file=sys.stderr)
+                continue
             with self.ready:
                 if msg[0] == "cancel":  # also before the job started: it will not run then
-                    self.token(msg[1]).cancel()
+                    self.cancels.setdefault(msg[1], CancelToken()).cancel()
+                elif msg[0] == "stop":  # queued jobs are not run; a running one stops at its next emit
+                    self.stopping = True
+                    self.items = collections.deque(m for m in self.items if m[0] != "run")
+                    self.items.append(msg)
                 else:
                     self.items.append(msg)
                 self.ready.notify()
@@ -92,11 +109,27 @@ class _Inbox:
                 self.ready.wait()
             return self.items.popleft()
 
-    def newer_on(self, channel: str | None) -> bool:
-        if channel is None:
-            return False
+    def superseded(self, channel: str | None) -> bool:
+        """The running job on ``channel`` should stop: a newer one waits there, or the worker is stopping."""
         with self.ready:
-            return any(m[0] == "run" and m[2] == channel for m in self.items)
+            if self.stopping:
+                return True
+            return channel is not None and any(m[0] == "run" and m[2] == channel for m in self.items)
+
+
+def _resolve(args, store: dict, token: CancelToken) -> tuple:
+    out = []
+    for a in args:
+        if isinstance(a, Ref):
+            value = store.get(a.key)
+            if value is None:
+                raise GraphSeamError(f"the worker holds no {a.key!r} (it was never sent)")
+            if isinstance(value, _Broken):
+                raise GraphSeamError(value.message)
+            out.append(value)
+        else:
+            out.append(token if a is CANCEL else a)
+    return tuple(out)
 
 
 def serve(incoming, outgoing) -> None:
@@ -106,9 +139,10 @@ def serve(incoming, outgoing) -> None:
     send_lock = threading.Lock()
 
     def send(msg) -> None:
+        data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)  # may raise: the caller reports it
         try:
             with send_lock:
-                outgoing.send_bytes(pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL))
+                outgoing.send_bytes(data)
         except OSError:  # the parent is gone: nobody wants the result
             os._exit(0)
 
@@ -117,19 +151,23 @@ def serve(incoming, outgoing) -> None:
         if msg[0] == "stop":
             return
         if msg[0] == "put":
-            store[msg[1]] = pickle.loads(msg[2])
+            try:
+                store[msg[1]] = pickle.loads(msg[2])
+            except Exception as exc:
+                store[msg[1]] = _Broken(f"the worker could not read {msg[1]!r} ({type(exc).__name__}: {exc})")
             continue
-        _, job_id, channel, fn, args = msg
+        _, job_id, channel, payload = msg
         try:
-            if inbox.newer_on(channel):
+            if inbox.superseded(channel):
                 continue
             token = inbox.token(job_id)
             token.raise_if_cancelled()
-            args = tuple(store[a.key] if isinstance(a, Ref) else token if a is CANCEL else a for a in args)
+            fn, args = pickle.loads(payload)
+            args = _resolve(args, store, token)
 
             def emit(kind, payload, job_id=job_id, channel=channel):
                 send(("message", job_id, kind, payload))
-                if inbox.newer_on(channel):
+                if inbox.superseded(channel):
                     raise Superseded
 
             value = fn(emit, *args)

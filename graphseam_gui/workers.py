@@ -9,12 +9,15 @@ delayed the UI thread's 0 ms render timer by 100+ ms and stalled the window for 
 
 from __future__ import annotations
 
+import atexit
+import functools
 import os
 import pickle
 import queue
 import subprocess
 import sys
 import threading
+import weakref
 from multiprocessing.connection import Connection
 from pathlib import Path
 
@@ -35,23 +38,48 @@ class JobSignals(QtCore.QObject):
 
 
 class ProcessJob(QtCore.QObject):
-    """The UI side of one job run by a :class:`ProcessWorker`: its ``signals`` carry what the job emits."""
+    """The UI side of one job run by a :class:`ProcessWorker`: its ``signals`` carry what the job emits, then
+    ``finished`` exactly once. Deleted (``deleteLater``) after ``finished``."""
 
     def __init__(self, job_id: int, channel: str | None, parent=None):
         super().__init__(parent)
         self.job_id = job_id
         self.channel = channel
-        self.proc = None  # the child it was sent to
+        self.child: _Child | None = None  # the child it was sent to
+        self.done = False  # set (under the worker's lock) when its finished is on its way: nothing follows it
+        self.cancel_requested = False
         self.signals = JobSignals(self)
+
+
+class _Child:
+    """One child process with its outbox (what the writer thread sends it)."""
+
+    def __init__(self, proc: subprocess.Popen):
+        self.proc = proc
+        self.outbox: queue.SimpleQueue = queue.SimpleQueue()
+        self.dead = False  # exited, or being stopped: no new job goes to it
+        self.stopping = False  # stopped on purpose: its exit is not reported
+
+
+_LIVE: "weakref.WeakSet[subprocess.Popen]" = weakref.WeakSet()
+
+
+@atexit.register
+def _kill_children() -> None:
+    """No child outlives the app, even one busy with a long job when the app exits."""
+    for proc in list(_LIVE):
+        if proc.poll() is None:
+            proc.kill()
 
 
 class ProcessWorker(QtCore.QObject):
     """A long-lived child process that runs ``fn(emit, *args)`` jobs one at a time (see :mod:`.process_server`).
 
     Heavy pure-Python steps run there so that they never hold the UI process's interpreter lock. ``fn`` must be a
-    module-level function of a Qt-free module; arguments and results are pickled. ``put(key, value)`` stores a large
-    argument (the mesh) in the child once; jobs name it with ``Ref(key)``. Jobs on one ``channel`` (not None)
-    supersede each other: a waiting newer job makes the child skip an older one or stop it at its next ``emit``.
+    module-level function of a Qt-free module; arguments and results are pickled (arguments at ``submit``, on the
+    calling thread: an argument that cannot be pickled raises there). ``put(key, value)`` stores a large argument
+    (the mesh) in the child once; jobs name it with ``Ref(key)``. Jobs on one ``channel`` (not None) supersede each
+    other: a waiting newer job makes the child skip an older one or stop it at its next ``emit``.
 
     If the child dies (a crash in a native library), the jobs it held fail with a message, and the next ``submit``
     starts a new child and gives it everything ``put`` so far: the window never goes down with it.
@@ -61,12 +89,11 @@ class ProcessWorker(QtCore.QObject):
         super().__init__(parent)
         self.name = name
         self.niceness = niceness  # > 0: a background job (a retrain) yields the CPU to the window
-        self._proc: subprocess.Popen | None = None
-        self._outbox: queue.SimpleQueue | None = None
-        self._stored: dict = {}
+        self._child: _Child | None = None
+        self._stored: dict[str, bytes] = {}
         self._jobs: dict[int, ProcessJob] = {}
         self._next_id = 0
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
 
     # --- the child ---------------------------------------------------------------------------------------------
 
@@ -77,39 +104,49 @@ class ProcessWorker(QtCore.QObject):
         ``multiprocessing``'s spawn it never re-imports the caller's main script, and it is never a fork of a
         process that runs Qt and OpenGL.
         """
-        if self._proc is not None and self._proc.poll() is None:
-            return
+        with self._lock:
+            self._live_child()
+
+    def _live_child(self) -> _Child:
+        """The running child, started if there is none (call with the lock held)."""
+        child = self._child
+        if child is not None and not child.dead and child.proc.poll() is None:
+            return child
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH", "")) if p)
         proc = subprocess.Popen([sys.executable, "-m", "graphseam_gui.process_server", str(self.niceness)],
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
+        _LIVE.add(proc)
         outgoing = Connection(os.dup(proc.stdin.fileno()), readable=False)
         incoming = Connection(os.dup(proc.stdout.fileno()), writable=False)
         proc.stdin.close()
         proc.stdout.close()
-        self._proc, self._outbox = proc, queue.SimpleQueue()
-        for key, value in self._stored.items():
-            self._outbox.put(("put", key, value))
-        threading.Thread(target=self._write, args=(outgoing, self._outbox), daemon=True,
+        child = self._child = _Child(proc)
+        for key, data in self._stored.items():
+            child.outbox.put(_frame(("put", key, data)))
+        threading.Thread(target=_write, args=(outgoing, child.outbox), daemon=True,
                          name=f"{self.name}-writer").start()
-        threading.Thread(target=self._read, args=(incoming, proc), daemon=True, name=f"{self.name}-reader").start()
+        threading.Thread(target=self._read, args=(incoming, child), daemon=True, name=f"{self.name}-reader").start()
+        return child
 
     def stop(self, timeout: float = 5.0) -> None:
-        """Ask the child to exit (killed if it has not after ``timeout`` s); returns at once, jobs still held
-        fail."""
-        proc, outbox = self._proc, self._outbox
-        self._proc = self._outbox = None
-        if proc is None:
-            return
-        proc.stopping = True  # its reader stays quiet when it exits
-        outbox.put(("stop",))
-        outbox.put(None)
-        threading.Thread(target=_reap, args=(proc, timeout), daemon=True, name=f"{self.name}-reaper").start()
-        self._fail_all("the background process was stopped", proc)
+        """Ask the child to exit: queued jobs are dropped, a running one stops at its next step (killed if it has
+        not exited after ``timeout`` s). Returns at once; the jobs it held fail."""
+        with self._lock:
+            child, self._child = self._child, None
+            if child is None:
+                self._fail_jobs_of(None, "the background process was stopped", unsent=True)
+                return
+            child.dead = child.stopping = True
+            child.outbox.put(_frame(("stop",)))
+            child.outbox.put(None)
+        threading.Thread(target=_reap, args=(child.proc, timeout), daemon=True, name=f"{self.name}-reaper").start()
+        self._fail_jobs_of(child, "the background process was stopped", unsent=True)
 
     @property
     def pid(self) -> int | None:
-        return None if self._proc is None else self._proc.pid
+        child = self._child
+        return None if child is None else child.proc.pid
 
     # --- jobs --------------------------------------------------------------------------------------------------
 
@@ -117,24 +154,40 @@ class ProcessWorker(QtCore.QObject):
         """Store ``value`` in the child under ``key``. Pickled here and now (1.4 ms for an 8k-face mesh): the
         writer thread must not read an object the UI thread may still be filling (lazily cached topology)."""
         data = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
-        self._stored[key] = data
-        if self._proc is not None:
-            self._send(("put", key, data))
+        with self._lock:
+            self._stored[key] = data
+            if self._child is not None and not self._child.dead:
+                self._child.outbox.put(_frame(("put", key, data)))
 
     def submit(self, fn, *args, channel: str | None = None) -> ProcessJob:
-        self.start()
+        """Queue ``fn(emit, *args)``. The job is sent when control returns to the event loop, so the caller's
+        connections to ``job.signals`` exist before anything can arrive (a signal nobody is connected to yet is
+        lost)."""
+        frame_payload = pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL)  # raises here if it cannot go
         with self._lock:
             self._next_id += 1
             job = ProcessJob(self._next_id, channel, self)
-            job.proc = self._proc
             self._jobs[job.job_id] = job
         # dropped on the UI thread, after the job's earlier messages have been delivered there
-        job.signals.finished.connect(lambda j=job.job_id: self._jobs.pop(j, None))
-        self._send(("run", job.job_id, channel, fn, args))
+        job.signals.finished.connect(lambda j=job: self._forget(j))
+        QtCore.QTimer.singleShot(0, functools.partial(self._dispatch, job, frame_payload))
         return job
 
+    def _dispatch(self, job: ProcessJob, payload: bytes) -> None:
+        with self._lock:
+            if job.done:
+                return  # stopped before it was sent
+            child = job.child = self._live_child()
+            child.outbox.put(_frame(("run", job.job_id, job.channel, payload)))
+            if job.cancel_requested:  # cancelled before it was sent
+                child.outbox.put(_frame(("cancel", job.job_id)))
+
     def cancel(self, job: ProcessJob) -> None:
-        self._send(("cancel", job.job_id))
+        """Ask the job to stop: at its next cancel check (it gets ``cancelled``), or before it starts."""
+        with self._lock:
+            job.cancel_requested = True
+            if job.child is not None and not job.child.dead and not job.done:
+                job.child.outbox.put(_frame(("cancel", job.job_id)))
 
     @property
     def busy(self) -> bool:
@@ -154,62 +207,87 @@ class ProcessWorker(QtCore.QObject):
 
     # --- plumbing ----------------------------------------------------------------------------------------------
 
-    def _send(self, msg) -> None:
-        outbox = self._outbox
-        if outbox is not None:
-            outbox.put(msg)  # the writer thread sends it: a large put never blocks the UI thread
+    def _forget(self, job: ProcessJob) -> None:
+        self._jobs.pop(job.job_id, None)
+        job.deleteLater()
 
-    @staticmethod
-    def _write(conn, outbox) -> None:
-        """Writer thread: queued messages -> the child, in order; ``None`` ends it."""
-        while (msg := outbox.get()) is not None:
-            try:
-                conn.send_bytes(pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL))
-            except OSError:
-                break  # the child is gone: its reader fails the held jobs, the next submit starts a new one
-        conn.close()
-
-    def _read(self, conn, proc) -> None:
+    def _read(self, conn, child: _Child) -> None:
         """Reader thread: child messages -> the job's signals (queued to the UI thread)."""
+        unreadable = None
         while True:
             try:
                 msg = pickle.loads(conn.recv_bytes())
             except (EOFError, OSError):
                 break
-            kind, job_id = msg[0], msg[1]
-            job = self._jobs.get(job_id)
-            if job is None:
+            except Exception as exc:  # a result this side cannot read: its job (the one running) fails
+                unreadable = f"a result of the background process could not be read ({type(exc).__name__}: {exc})"
                 continue
-            try:
-                if kind == "message":
-                    job.signals.message.emit(msg[2], msg[3])
-                elif kind == "failed":
-                    job.signals.failed.emit(msg[2])
-                elif kind == "cancelled":
-                    job.signals.cancelled.emit()
-                elif kind == "finished":
-                    job.signals.finished.emit()
-            except RuntimeError:  # the Qt side is gone (the app is exiting): nobody to tell
-                proc.stopping = True
-                break
+            kind, job_id = msg[0], msg[1]
+            if unreadable is not None and kind == "finished":
+                msg, unreadable = ("failed", job_id, unreadable), None
+                self._emit(msg)
+            self._emit(msg)
         conn.close()
-        code = proc.wait()
-        if getattr(proc, "stopping", False):
-            return
-        if self._proc is proc:  # died on its own, not stopped
-            outbox, self._proc, self._outbox = self._outbox, None, None
-            outbox.put(None)
-        # the jobs sent to this child (a newer child may already be running others)
-        self._fail_all(f"the background process stopped unexpectedly (exit code {code}); "
-                       "it restarts with the next update", proc)
-
-    def _fail_all(self, message: str, proc: subprocess.Popen | None = None) -> None:
-        """Fail the jobs held by ``proc`` (all jobs when None); each still gets its ``finished``."""
+        code = child.proc.wait()
         with self._lock:
-            jobs = [j for j in self._jobs.values() if proc is None or j.proc is proc]
+            child.dead = True
+            if self._child is child:
+                self._child = None
+            child.outbox.put(None)  # ends this child's writer (never a newer child's)
+        if not child.stopping:
+            self._fail_jobs_of(child, f"the background process stopped unexpectedly (exit code {code}); a new one "
+                                      "starts with the next job")
+
+    def _emit(self, msg) -> None:
+        """One child message as the job's signal (from the reader thread; queued to the UI thread)."""
+        kind, job_id = msg[0], msg[1]
+        with self._lock:
+            job = self._jobs.get(job_id)
+            if job is None or job.done:
+                return  # failed or stopped already: what it still sends is dropped
+            if kind == "finished":
+                job.done = True
+        try:
+            if kind == "message":
+                job.signals.message.emit(msg[2], msg[3])
+            elif kind == "failed":
+                job.signals.failed.emit(msg[2])
+            elif kind == "cancelled":
+                job.signals.cancelled.emit()
+            elif kind == "finished":
+                job.signals.finished.emit()
+        except RuntimeError:  # the Qt side of this job is gone (the app is exiting): drop the message
+            pass
+
+    def _fail_jobs_of(self, child: _Child, message: str, unsent: bool = False) -> None:
+        """Fail the jobs ``child`` held and has not finished (and, with ``unsent``, those not sent yet); each gets
+        ``failed`` then its one ``finished``."""
+        with self._lock:
+            jobs = [j for j in self._jobs.values()
+                    if not j.done and (j.child is child or (unsent and j.child is None))]
+            for job in jobs:
+                job.done = True
         for job in jobs:
-            job.signals.failed.emit(message)
-            job.signals.finished.emit()
+            try:
+                job.signals.failed.emit(message)
+                job.signals.finished.emit()
+            except RuntimeError:
+                pass
+
+
+def _frame(msg) -> bytes:
+    """A message to a child, pickled on the caller's thread (the standard pickler: see process_server)."""
+    return pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def _write(conn, outbox) -> None:
+    """Writer thread: queued frames -> the child, in order; ``None`` ends it."""
+    while (data := outbox.get()) is not None:
+        try:
+            conn.send_bytes(data)
+        except OSError:
+            break  # the child is gone: its reader fails the held jobs, the next submit starts a new one
+    conn.close()
 
 
 def _reap(proc: subprocess.Popen, timeout: float) -> None:

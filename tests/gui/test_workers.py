@@ -94,3 +94,57 @@ def test_stop_fails_held_jobs_and_returns_at_once(worker):
     worker.stop()
     assert worker.wait(1000)
     assert job["finished"] == 1 and job["failed"] == ["the background process was stopped"]
+
+
+def test_an_argument_that_cannot_be_pickled_raises_at_submit(worker):
+    with pytest.raises(Exception):
+        worker.submit(jobs.identity, lambda: 1)
+    assert not worker.busy
+    ok = collect(worker.submit(jobs.echo, "still fine"))
+    assert worker.wait(60000) and ok["messages"][-1] == ("done", "still fine")
+
+
+def test_an_argument_the_child_cannot_read_fails_only_that_job(worker):
+    import sys
+    import types
+
+    module = types.ModuleType("graphseam_parent_only")  # exists in this process only
+
+    class Thing:
+        pass
+
+    Thing.__module__, Thing.__qualname__ = module.__name__, "Thing"
+    module.Thing = Thing
+    sys.modules[module.__name__] = module
+    try:
+        bad = collect(worker.submit(jobs.identity, Thing()))
+        good = collect(worker.submit(jobs.echo, 1))
+        assert worker.wait(60000)
+    finally:
+        del sys.modules[module.__name__]
+    assert len(bad["failed"]) == 1 and "graphseam_parent_only" in bad["failed"][0] and bad["finished"] == 1
+    assert good["messages"][-1] == ("done", 1)
+
+
+def test_a_finished_job_is_not_failed_by_a_later_crash(worker):
+    first = collect(worker.submit(jobs.echo, "first"))
+    crashed = collect(worker.submit(jobs.crash))
+    assert worker.wait(60000)
+    assert first["messages"][-1] == ("done", "first") and not first["failed"] and first["finished"] == 1
+    assert len(crashed["failed"]) == 1 and crashed["finished"] == 1
+
+
+def test_stop_drops_queued_jobs(worker, tmp_path):
+    import time
+
+    marker = tmp_path / "ran"
+    collect(worker.submit(jobs.slow_steps, "x", 100, 0.02))
+    queued = collect(worker.submit(jobs.touch, str(marker)))
+    worker.wait(200)  # both sent
+    child = worker._child.proc
+    worker.stop()
+    end = time.monotonic() + 20
+    while child.poll() is None and time.monotonic() < end:
+        time.sleep(0.05)
+    assert child.poll() is not None and not marker.exists()
+    assert queued["failed"] == ["the background process was stopped"] and queued["finished"] == 1

@@ -35,3 +35,13 @@ def crash(emit):
 
 def fail(emit):
     raise ValueError("a bug in a job")
+
+
+def touch(emit, path):
+    with open(path, "w") as f:
+        f.write("ran")
+    return path
+
+
+def identity(emit, value):
+    return value
