@@ -126,6 +126,13 @@ STAT_ROWS = (("shells", "shells", "{:d}"), ("seam_edges", "seam edges", "{:d}"),
              ("f1", "F1 vs labels", "{:.3f}"))
 
 
+MAP_FIGURES = ("area_distortion", "flips")
+"""Figures of the UV map itself: the live view's is a preview (LSCM), an export's is refined (SLIM), and the area
+distortion differs a lot between them (0.79 against 0.10 for the artist seams on the 10k-face body)."""
+PREVIEW_TIP = ("Figure of the live preview map (LSCM). File > Export refines the map (SLIM) and reports its own "
+               "figures, usually much lower distortion.")
+
+
 class StatsPanel(QtWidgets.QWidget):
     def __init__(self, document, parent=None):
         super().__init__(parent)
@@ -147,9 +154,14 @@ class StatsPanel(QtWidgets.QWidget):
 
     def refresh(self) -> None:
         stats = self.doc.stats()
+        preview = self.doc.settings.quality == "preview"
         for key, _title, fmt in STAT_ROWS:
             value = stats.get(key)
-            self.values[key].setText("-" if value is None else fmt.format(int(value) if "d" in fmt else value))
+            text = "-" if value is None else fmt.format(int(value) if "d" in fmt else value)
+            if preview and key in MAP_FIGURES and value is not None:
+                text += " (preview)"  # short: a label that widens the panel costs a relayout per slider move
+            self.values[key].setText(text)
+            self.values[key].setToolTip(PREVIEW_TIP if preview and key in MAP_FIGURES else "")
         t = self.doc.timings
         # Timings go in the tooltip and one wrapped line: text that resizes the panel forces a relayout that
         # re-renders both views before the next seams can be shown (measured: +70-150 ms per slider move).

@@ -244,3 +244,11 @@ def test_long_lived_objects_are_frozen_out_of_garbage_collection(window):
 
     assert gc.get_freeze_count() > 100_000
     assert len(gc.get_objects()) < 100_000
+
+
+def test_stats_say_the_live_map_is_a_preview(window):
+    doc = window.doc
+    set_threshold_for_some_seams(window)
+    assert doc.settings.quality == "preview"
+    text = window.stats.values["area_distortion"].text()
+    assert f"{doc.unwrap_result.report['area_distortion']:.4f}" in text and "preview" in text
