@@ -79,7 +79,7 @@ class Probe:
 
     def __init__(self, window):
         self.window = window
-        self.seams_at = self.uv_at = self.prob_at = self.final_at = self.seams_signal_at = None
+        self.seams_at = self.uv_at = self.prob_at = self.final_at = self.seams_signal_at = self.refined_at = None
         self._shown_seams = self._shown_uv = None
         self.render_seconds: dict[str, list[float]] = {}
         doc = window.doc
@@ -108,6 +108,8 @@ class Probe:
             return
         self._shown_uv = result
         self.uv_at = self.uv_at or now
+        if self.window.doc.unwrap_quality == "final" and self.refined_at is None:
+            self.refined_at = now
 
     def _wrap(self, view, name, after):
         original = view.render_now
@@ -124,7 +126,7 @@ class Probe:
         view._render_timer.timeout.connect(render_now)
 
     def reset(self):
-        self.seams_at = self.uv_at = self.prob_at = self.final_at = self.seams_signal_at = None
+        self.seams_at = self.uv_at = self.prob_at = self.final_at = self.seams_signal_at = self.refined_at = None
 
     def wait(self, app, need_prob=False, timeout=60.0):
         from PySide6 import QtCore
@@ -132,7 +134,7 @@ class Probe:
         end = time.perf_counter() + timeout
         while time.perf_counter() < end:
             app.processEvents(QtCore.QEventLoop.AllEvents, 5)
-            if self.seams_at and self.final_at and self.uv_at and (self.prob_at or not need_prob):
+            if self.seams_at and self.final_at and self.uv_at and self.refined_at and (self.prob_at or not need_prob):
                 return True
         return False
 
@@ -184,6 +186,7 @@ def main() -> int:
     # --- slider changes ---
     slider = window.controls.threshold.slider
     seam_times, final_times, uv_times, post_t, unwrap_t, pre_t, signal_t = [], [], [], [], [], [], []
+    refined_times, refine_t = [], []
     for run in range(2 * args.runs + 1):
         doc.wait_idle()
         QtCore.QThread.msleep(120)  # past the throttle's quiet interval: a fresh drag
@@ -200,9 +203,11 @@ def main() -> int:
             signal_t.append(probe.seams_signal_at - t0)
             final_times.append(probe.final_at - t0)
             uv_times.append(probe.uv_at - t0)
+            refined_times.append(probe.refined_at - t0)
             post_t.append(doc.timings["postprocess"])
             pre_t.append(doc.timings.get("before DST", float("nan")))
             unwrap_t.append(doc.timings["unwrap"])
+            refine_t.append(doc.timings.get("refine", float("nan")))
     doc.wait_idle()
 
     # --- event-loop latency while a retrain runs ---
@@ -245,6 +250,7 @@ def main() -> int:
          len(seam_times)),
         ("slider change -> final seams shown (after DST)", med(final_times), TARGETS["slider_uv"], len(final_times)),
         ("slider change -> UV view shown", med(uv_times), TARGETS["slider_uv"], len(uv_times)),
+        ("slider change -> refined UV map shown (export quality)", med(refined_times), None, len(refined_times)),
         ("open 10k-face OBJ -> prediction shown", med(open_times), TARGETS["open_predict"], len(open_times)),
         ("max event-loop gap during retrain", float(train_gaps.max()), TARGETS["stall"], 1),
     ]
@@ -260,14 +266,15 @@ def main() -> int:
         "|---|---:|---:|:---:|---:|",
     ]
     for name, value, target, n in rows:
-        lines.append(f"| {name} | {1000 * value:.0f} | {1000 * target:.0f} | {'yes' if value <= target else 'NO'} "
-                     f"| {n} |")
+        verdict = "-" if target is None else ("yes" if value <= target else "NO")
+        lines.append(f"| {name} | {1000 * value:.0f} | {'-' if target is None else f'{1000 * target:.0f}'} "
+                     f"| {verdict} | {n} |")
     lines += [
         "",
         "Stage times inside those (medians, ms): "
         f"predict {1000 * (stages['predict'] or float('nan')):.0f}, postprocess before DST {1000 * med(pre_t):.0f}, "
         f"postprocess with DST {1000 * med(post_t):.0f}, "
-        f"unwrap (preview) {1000 * med(unwrap_t):.0f}.",
+        f"unwrap (preview) {1000 * med(unwrap_t):.0f}, refined map (SLIM, niced process) {1000 * med(refine_t):.0f}.",
         f"Open -> UV view shown: median {1000 * med(open_uv):.0f} ms. Slider -> first seams on the UI thread (start of their render): "
         f"median {1000 * med(signal_t):.0f} ms; one render of the 3D view {1000 * med(render_3d):.0f} ms, "
         f"of the UV view {1000 * med(render_uv):.0f} ms (medians).",

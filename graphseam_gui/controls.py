@@ -129,8 +129,8 @@ STAT_ROWS = (("shells", "shells", "{:d}"), ("seam_edges", "seam edges", "{:d}"),
 MAP_FIGURES = ("area_distortion", "flips")
 """Figures of the UV map itself: the live view's is a preview (LSCM), an export's is refined (SLIM), and the area
 distortion differs a lot between them (0.79 against 0.10 for the artist seams on the 10k-face body)."""
-PREVIEW_TIP = ("Figure of the live preview map (LSCM). File > Export refines the map (SLIM) and reports its own "
-               "figures, usually much lower distortion.")
+PREVIEW_TIP = ("Figure of the live preview map (LSCM); the refined map (SLIM, what File > Export writes) replaces "
+               "it when the seams stop changing, usually with much lower distortion.")
 
 
 class StatsPanel(QtWidgets.QWidget):
@@ -154,7 +154,7 @@ class StatsPanel(QtWidgets.QWidget):
 
     def refresh(self) -> None:
         stats = self.doc.stats()
-        preview = self.doc.settings.quality == "preview"
+        preview = self.doc.unwrap_quality == "preview"
         for key, _title, fmt in STAT_ROWS:
             value = stats.get(key)
             text = "-" if value is None else fmt.format(int(value) if "d" in fmt else value)

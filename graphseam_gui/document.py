@@ -72,6 +72,7 @@ class Document(QtCore.QObject):
         self.shell_of_face: np.ndarray | None = None
         self.unwrap_result = None
         self.unwrap_seams: np.ndarray | None = None  # the seams unwrap_result was computed from
+        self.unwrap_quality = "preview"  # of unwrap_result: the live preview, or refined ("final")
         self.selected_shell = -1
         self.model = None
         self.model_dir: Path | None = None
@@ -89,6 +90,7 @@ class Document(QtCore.QObject):
         self._predict_generation = 0
         self._updates = ProcessWorker(self, name="graphseam-updates")  # post-processing + unwrap, off the UI process
         self._updates.start()
+        self._refiner = ProcessWorker(self, name="graphseam-refine", niceness=10)  # started on the first map
         self._debounce = QtCore.QTimer(self)
         self._debounce.setSingleShot(True)
         self._debounce.setInterval(DEBOUNCE_MS)
@@ -150,6 +152,7 @@ class Document(QtCore.QObject):
         self.seams = np.zeros(mesh.n_edges, dtype=bool)
         self.shell_count, self.shell_of_face = pipeline.shells(mesh, self.seams)
         self.unwrap_result = self.unwrap_seams = None
+        self._refiner.put("mesh", mesh)
         self.selected_shell = -1
         self.undo_stack.clear()
         self._updates.put("mesh", mesh)
@@ -288,9 +291,31 @@ class Document(QtCore.QObject):
             result, seconds = payload
             self.timings["unwrap"] = seconds
             self.unwrap_result = result
+            self.unwrap_quality = self.settings.quality
             self.unwrap_seams = self.seams  # the final seams of this job arrived just before its unwrap
             self.unwrap_changed.emit()
             self.status.emit(f"{self.shell_count} shells")
+            if self.unwrap_quality == "preview":
+                self._request_refine(gen)
+
+    def _request_refine(self, gen: int) -> None:
+        """Replace the live preview map by the refined (final-quality, SLIM) one when it is ready: computed in a
+        niced process of its own, so it never delays the next slider move; a newer update supersedes it."""
+        seams = self.seams
+        job = self._refiner.submit(pipeline.refine_job, Ref("mesh"), seams.copy(), channel="refine")
+        job.signals.message.connect(lambda kind, payload, g=gen, s=seams: self._on_refined(g, s, kind, payload))
+        job.signals.failed.connect(lambda message, g=gen: self._on_failed(message) if g == self._update_generation
+                                   else None)
+        job.signals.finished.connect(self._emit_idle)
+
+    def _on_refined(self, gen: int, seams, kind: str, payload) -> None:
+        if kind != "done" or gen != self._update_generation or self.unwrap_seams is not seams:
+            return  # the seams changed meanwhile: this map is not of them
+        result, seconds = payload
+        self.timings["refine"] = seconds
+        self.unwrap_result = result
+        self.unwrap_quality = "final"
+        self.unwrap_changed.emit()
 
     def _on_failed(self, message: str) -> None:
         if self._closing:
@@ -300,7 +325,7 @@ class Document(QtCore.QObject):
 
     @property
     def idle(self) -> bool:
-        return not (self._pending_update or self._updates.busy)
+        return not (self._pending_update or self._updates.busy or self._refiner.busy)
 
     def _emit_idle(self) -> None:
         self.idle_changed.emit(self.idle)
@@ -312,6 +337,7 @@ class Document(QtCore.QObject):
         self._pending_update = False
         self._debounce.stop()
         self._updates.stop()
+        self._refiner.stop()
 
     def wait_idle(self, msecs: int = 30000) -> bool:
         """Process events until no job is pending (for tests, screenshots and benchmarks)."""

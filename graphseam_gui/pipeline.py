@@ -147,6 +147,14 @@ def update_job(emit, mesh: Mesh, source: tuple, settings: SeamSettings) -> None:
     emit("unwrap", (result, time.perf_counter() - start))
 
 
+def refine_job(emit, mesh: Mesh, seams: np.ndarray):
+    """The refined map of the live seams (run in the refine process): ``(UnwrapResult, seconds)``, final quality,
+    what an export writes."""
+    start = time.perf_counter()
+    result = unwrap(mesh, seams, "final")
+    return result, time.perf_counter() - start
+
+
 def unwrap(mesh: Mesh, seams: np.ndarray, quality: str = "preview"):
     """``core.unwrap.unwrap``: corner_uvs (F,3,2), shell_of_face, face_ratio, flipped, report."""
     return core_unwrap.unwrap(mesh, seams, core_unwrap.UnwrapOptions(quality=quality))

@@ -246,9 +246,23 @@ def test_long_lived_objects_are_frozen_out_of_garbage_collection(window):
     assert len(gc.get_objects()) < 100_000
 
 
-def test_stats_say_the_live_map_is_a_preview(window):
+def test_the_live_preview_map_is_replaced_by_the_refined_one(window):
+    """The UV view shows the preview map at once, then the refined (export-quality) map of the same seams."""
     doc = window.doc
-    set_threshold_for_some_seams(window)
-    assert doc.settings.quality == "preview"
-    text = window.stats.values["area_distortion"].text()
-    assert f"{doc.unwrap_result.report['area_distortion']:.4f}" in text and "preview" in text
+    shown = []
+    doc.unwrap_changed.connect(lambda: shown.append((doc.unwrap_quality, doc.unwrap_result.report["area_distortion"],
+                                                     window.stats.values["area_distortion"].text())))
+    try:
+        set_threshold_for_some_seams(window, 0.93)
+    finally:
+        doc.unwrap_changed.disconnect()
+    qualities = [q for q, _, _ in shown]
+    assert qualities[-2:] == ["preview", "final"]
+    (_, _, preview_text), (_, refined, _) = shown[-2:]
+    assert "(preview)" in preview_text
+    # the stats say which map they describe; the refined one is what an export writes
+    assert "preview" not in window.stats.values["area_distortion"].text()
+    assert window.stats.values["area_distortion"].text() == f"{refined:.4f}"
+    final = pipeline.unwrap(doc.mesh, doc.seams, "final")
+    assert np.allclose(final.corner_uvs, doc.unwrap_result.corner_uvs) and doc.unwrap_result.report["flips"] == 0
+    assert np.array_equal(window.uv_view.poly.points[:, :2].reshape(-1, 3, 2), doc.unwrap_result.corner_uvs)
