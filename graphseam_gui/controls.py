@@ -133,6 +133,10 @@ PREVIEW_TIP = ("Figure of the live preview map (LSCM); the refined map (SLIM, wh
                "it when the seams stop changing, usually with much lower distortion.")
 
 
+TIMING_NAMES = {"before DST": "seams", "postprocess": "+DST", "unwrap": "UV", "refine": "refined"}
+"""Short names for the stats panel's one line of timings (the tooltip spells them out)."""
+
+
 class StatsPanel(QtWidgets.QWidget):
     def __init__(self, document, parent=None):
         super().__init__(parent)
@@ -148,6 +152,8 @@ class StatsPanel(QtWidgets.QWidget):
         self.timing = QtWidgets.QLabel("")
         self.timing.setStyleSheet("color: gray")
         self.timing.setWordWrap(True)
+        # room for two lines from the start: a label that grows later is clipped (or relayouts the panel)
+        self.timing.setMinimumHeight(2 * self.timing.fontMetrics().lineSpacing() + 4)
         form.addRow(self.timing)
         for sig in (document.seams_changed, document.unwrap_changed, document.labels_changed):
             sig.connect(self.refresh)
@@ -165,6 +171,5 @@ class StatsPanel(QtWidgets.QWidget):
         t = self.doc.timings
         # Timings go in the tooltip and one wrapped line: text that resizes the panel forces a relayout that
         # re-renders both views before the next seams can be shown (measured: +70-150 ms per slider move).
-        text = "  ".join(f"{k} {1000 * v:.0f} ms" for k, v in t.items())
-        self.timing.setText(text)
-        self.timing.setToolTip(text.replace("  ", "\n"))
+        self.timing.setText("ms: " + ", ".join(f"{TIMING_NAMES.get(k, k)} {1000 * v:.0f}" for k, v in t.items()))
+        self.timing.setToolTip("\n".join(f"{k}: {1000 * v:.0f} ms" for k, v in t.items()))

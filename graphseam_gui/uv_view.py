@@ -14,6 +14,7 @@ from .colors import FLIP_RGB, HIGHLIGHT_RGB, bar_args, log2_ratio, symmetric_ran
 from .plot_view import PlotView
 
 CLICK_SLOP_PX = 4
+UV_BAR_TITLE = "log2 r_f"
 
 
 def uv_polydata(corner_uvs: np.ndarray) -> pv.PolyData:
@@ -60,7 +61,10 @@ class UVView(PlotView):
         self.poly = poly
         self.actor = self.plotter.add_mesh(
             poly, scalars="log2 area ratio", cmap="coolwarm", clim=(-limit, limit), name="uv", reset_camera=False,
-            render=False, pickable=True, scalar_bar_args=bar_args("log2 r_f", "%.2f"))
+            render=False, pickable=True, scalar_bar_args=bar_args(UV_BAR_TITLE, "%.2f"))
+        # a re-added mesh joins the existing colour bar, which keeps its first range: set this map's range on both
+        self.actor.mapper.scalar_range = (-limit, limit)
+        self.plotter.update_scalar_bar_range((-limit, limit), name=UV_BAR_TITLE)
         self.picker.InitializePickList()
         self.picker.AddPickList(self.actor)
         flipped = np.flatnonzero(np.asarray(result.flipped))

@@ -266,3 +266,16 @@ def test_the_live_preview_map_is_replaced_by_the_refined_one(window):
     final = pipeline.unwrap(doc.mesh, doc.seams, "final")
     assert np.allclose(final.corner_uvs, doc.unwrap_result.corner_uvs) and doc.unwrap_result.report["flips"] == 0
     assert np.array_equal(window.uv_view.poly.points[:, :2].reshape(-1, 3, 2), doc.unwrap_result.corner_uvs)
+
+
+def test_uv_colours_follow_each_new_map(window):
+    """The distortion colours span the shown map's own range (the refined map's, not the preview's)."""
+    from graphseam_gui.colors import log2_ratio, symmetric_range
+
+    doc = window.doc
+    set_threshold_for_some_seams(window, 0.93)
+    limit = symmetric_range(log2_ratio(doc.unwrap_result.face_ratio))
+    uv = window.uv_view
+    assert uv.actor.mapper.scalar_range == pytest.approx((-limit, limit))
+    bar = uv.plotter.scalar_bars["log2 r_f"]
+    assert bar.GetLookupTable().GetRange() == pytest.approx((-limit, limit))
