@@ -35,6 +35,7 @@ class StyleSetModel(QtCore.QObject):
         self.train_config_overrides: dict = {}
         self._runner = ProcessWorker(self, name="graphseam-train", niceness=10)
         self._job = None
+        self._closing = False
         self.last_progress = None
         if root is not None:
             self.open(root)
@@ -161,7 +162,7 @@ class StyleSetModel(QtCore.QObject):
         if self._job is None:
             return  # already reported (a failure after the outcome)
         self._job = None
-        if outcome.startswith("failed"):
+        if outcome.startswith("failed") and not self._closing:
             self.doc.error.emit(f"retraining failed; the previous model stays active. {outcome[8:]}")
         self.training_finished.emit(outcome)
 
@@ -170,6 +171,8 @@ class StyleSetModel(QtCore.QObject):
         return self._runner.wait(msecs)
 
     def shutdown(self) -> None:
+        """The window is closing: cancel a running retrain (nothing is saved) and end the trainer process."""
+        self._closing = True
         self.cancel()
         self.wait(30000)
         self._runner.stop()
