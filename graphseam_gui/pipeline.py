@@ -2,7 +2,8 @@
 
 Every heavy step the app runs (load, predict, postprocess, unwrap, export, train, metrics) is a core function
 called from here, so the widgets never reach into the core and the app re-implements none of the pipeline.
-Functions are plain (no Qt) so that worker threads and tests can call them directly.
+Functions are plain (no Qt) so that the worker processes and tests can call them directly; the ``*_job`` functions
+are what the worker processes run (``fn(emit, *args)``, see ``graphseam_gui.process_server``).
 """
 
 from __future__ import annotations
@@ -230,7 +231,7 @@ def retrain_config(**overrides) -> TrainConfig:
 def train(train_set, val_set, config: TrainConfig, progress=None, cancel=None):
     """``core.training.train``: returns its ``TrainResult`` (``result.cancelled`` set when cancelled).
 
-    A background retrain leaves one core to the UI thread: torch's intra-op pool is capped at ``cores - 1``
+    A background retrain leaves one core to the window: torch's intra-op pool is capped at ``cores - 1``
     while it runs, otherwise training saturates every core and the window stutters.
     """
     import os
