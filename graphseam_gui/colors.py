@@ -44,6 +44,13 @@ def symmetric_range(values: np.ndarray, floor: float = 0.25, quantile: float = 0
     return float(max(np.quantile(np.abs(values), quantile), floor))
 
 
+def space_bar_title(plotter, title: str, pixels: int = 10) -> None:
+    """Lift a vertical colour bar's title off the bar, so its top label does not overlap it (VTK's default: 0 px)."""
+    bars = getattr(plotter, "scalar_bars", None)
+    if bars is not None and title in bars.keys():
+        bars[title].SetVerticalTitleSeparation(pixels)
+
+
 def bar_args(title: str, fmt: str) -> dict:
     """pyvista ``scalar_bar_args``: a short vertical bar at the left edge of a view."""
     return {"title": title, "vertical": True, "position_x": 0.03, "position_y": 0.3, "width": 0.07, "height": 0.4,

@@ -10,7 +10,7 @@ import numpy as np
 import pyvista as pv
 from PySide6 import QtCore
 
-from .colors import FLIP_RGB, HIGHLIGHT_RGB, bar_args, log2_ratio, symmetric_range
+from .colors import FLIP_RGB, HIGHLIGHT_RGB, bar_args, log2_ratio, space_bar_title, symmetric_range
 from .plot_view import PlotView
 
 CLICK_SLOP_PX = 4
@@ -65,6 +65,7 @@ class UVView(PlotView):
         # a re-added mesh joins the existing colour bar, which keeps its first range: set this map's range on both
         self.actor.mapper.scalar_range = (-limit, limit)
         self.plotter.update_scalar_bar_range((-limit, limit), name=UV_BAR_TITLE)
+        space_bar_title(self.plotter, UV_BAR_TITLE)
         self.picker.InitializePickList()
         self.picker.AddPickList(self.actor)
         flipped = np.flatnonzero(np.asarray(result.flipped))

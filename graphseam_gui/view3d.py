@@ -14,7 +14,7 @@ from PySide6 import QtCore
 
 from core.edits import nearest_vertex
 
-from .colors import PROBABILITY_CMAP, bar_args, face_colors
+from .colors import PROBABILITY_CMAP, bar_args, face_colors, space_bar_title
 from .plot_view import PlotView
 
 SEAM_COLOR = (0.86, 0.08, 0.24)
@@ -70,6 +70,7 @@ class MeshView(PlotView):
                                       clim=(0, 1),
                                       line_width=1.5, name="edges", reset_camera=False, render=False,
                                       scalar_bar_args=bar_args("P(seam)", "%.1f"))
+        space_bar_title(p, "P(seam)")
         self.seams_poly = pv.PolyData(mesh.vertices, lines=np.zeros(0, dtype=np.int64))
         self.seams_actor = p.add_mesh(self.seams_poly, color=SEAM_COLOR, line_width=5, name="seams",
                                       reset_camera=False, render=False, render_lines_as_tubes=False)
