@@ -3,7 +3,8 @@
 Every heavy step the app runs (load, predict, postprocess, unwrap, export, train, metrics) is a core function
 called from here, so the widgets never reach into the core and the app re-implements none of the pipeline.
 Functions are plain (no Qt) so that the worker processes and tests can call them directly; the ``*_job`` functions
-are what the worker processes run (``fn(emit, *args)``, see ``graphseam_gui.process_server``).
+are what the worker processes run (``fn(emit, *args)``, see ``graphseam_gui.process_server``). torch is imported
+only by the functions that need a model, so the refine and export processes never load it (370 -> 90 MB).
 """
 
 from __future__ import annotations
@@ -14,8 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from core import checkpoint, demo, export, labels, metrics, postprocess as core_postprocess, predict as core_predict
-from core import training, unwrap as core_unwrap
+from core import demo, export, labels, metrics, postprocess as core_postprocess, unwrap as core_unwrap
 from core.config import TrainConfig, fast_default
 from core.errors import GraphSeamError, ModelError
 from core.io import load_mesh as core_load_mesh
@@ -87,6 +87,8 @@ def load_model(model_dir: str | Path):
     model_dir = Path(model_dir)
     if not model_dir.is_dir():
         raise ModelError(f"{model_dir}: model folder not found")
+    from core import checkpoint  # torch: imported only where a model is used (the refine/export processes never)
+
     return checkpoint.load_model(model_dir)
 
 
@@ -96,6 +98,8 @@ def default_model_dir() -> Path | None:
 
 def predict(mesh: Mesh, model) -> np.ndarray:
     """Seam probabilities ``(E,)`` float32 over ``mesh.edges``."""
+    from core import predict as core_predict
+
     probabilities = np.asarray(core_predict.predict(mesh, model), dtype=np.float32)
     if probabilities.shape != (mesh.n_edges,):
         raise GraphSeamError(f"the model returned {probabilities.shape} probabilities for {mesh.n_edges} edges")
@@ -238,6 +242,8 @@ def train(train_set, val_set, config: TrainConfig, progress=None, cancel=None):
 
     import torch
 
+    from core import training
+
     previous = torch.get_num_threads()
     torch.set_num_threads(max(1, min(previous, (os.cpu_count() or 2) - 1)))
     try:
@@ -268,4 +274,6 @@ def retrain_job(emit, style_root: str, config: TrainConfig, cancel, model_dir: s
 
 
 def save_model(model_dir: str | Path, model, extra_metadata: dict | None = None) -> Path:
+    from core import checkpoint
+
     return checkpoint.save_model(model_dir, model, extra_metadata)
