@@ -2,8 +2,8 @@
 
 Widgets read its attributes and subscribe to its signals; they never talk to each other. Heavy steps run off the
 UI thread, in a worker process: opening files, prediction, post-processing and unwrapping (on a thread they held the
-interpreter lock long enough to starve the UI thread). Every request bumps a generation number
-and results of older generations are dropped, so the views always show the newest settings.
+interpreter lock long enough to starve the UI thread). Every request bumps a generation number and results of older
+generations are dropped, so the views always show the newest settings.
 
 Seams shown and unwrapped ("current seams") come from ``seam_source``: ``"prediction"`` (the post-processed model
 output) or ``"labels"`` (the artist's labels, which the edit tools change).
@@ -22,7 +22,7 @@ from core.errors import GraphSeamError
 from core.mesh import Mesh
 
 from . import pipeline
-from .workers import ProcessWorker, Ref
+from .workers import ProcessWorker, Ref, pickled, process_events_until
 
 DEBOUNCE_MS = 60
 TOOLS = ("view", "add", "erase", "path", "brush", "brush_erase")
@@ -120,12 +120,7 @@ class Document(QtCore.QObject):
         self._emit_idle()
         if not wait:
             return True
-        timer = QtCore.QElapsedTimer()
-        timer.start()
-        app = QtCore.QCoreApplication.instance()
-        while not outcome and timer.elapsed() < msecs:
-            app.processEvents(QtCore.QEventLoop.AllEvents, 20)
-            QtCore.QThread.msleep(2)
+        process_events_until(lambda: bool(outcome), msecs)
         return bool(outcome and outcome[0])
 
     def _on_opened(self, gen: int, path, payload) -> bool:
@@ -152,10 +147,11 @@ class Document(QtCore.QObject):
         self.seams = np.zeros(mesh.n_edges, dtype=bool)
         self.shell_count, self.shell_of_face = pipeline.shells(mesh, self.seams)
         self.unwrap_result = self.unwrap_seams = None
-        self._refiner.put("mesh", mesh)
         self.selected_shell = -1
         self.undo_stack.clear()
-        self._updates.put("mesh", mesh)
+        data = pickled(mesh)  # once for both processes (0.2-0.4 s at 1M faces)
+        self._updates.put_pickled("mesh", data)
+        self._refiner.put_pickled("mesh", data)
         self.seam_source = "prediction" if self.model is not None else ("labels" if labels is not None
                                                                          else "prediction")
         self.mesh_changed.emit()
@@ -269,9 +265,13 @@ class Document(QtCore.QObject):
             source = ("none", None)
         job = self._updates.submit(pipeline.update_job, Ref("mesh"), source, self.settings, channel="update")
         job.signals.message.connect(lambda kind, payload, g=gen: self._on_update(g, kind, payload))
-        job.signals.failed.connect(lambda message, g=gen: self._on_failed(message) if g == self._update_generation
-                                   else None)
+        job.signals.failed.connect(lambda message, g=gen: self._on_update_failed(g, message))
         job.signals.finished.connect(self._emit_idle)
+
+    def _on_update_failed(self, gen: int, message: str) -> None:
+        """An update or refine job failed: tell, unless a newer update has replaced it anyway."""
+        if gen == self._update_generation:
+            self._on_failed(message)
 
     def _on_update(self, gen: int, kind: str, payload) -> None:
         if gen != self._update_generation:
@@ -304,8 +304,7 @@ class Document(QtCore.QObject):
         seams = self.seams
         job = self._refiner.submit(pipeline.refine_job, Ref("mesh"), seams.copy(), channel="refine")
         job.signals.message.connect(lambda kind, payload, g=gen, s=seams: self._on_refined(g, s, kind, payload))
-        job.signals.failed.connect(lambda message, g=gen: self._on_failed(message) if g == self._update_generation
-                                   else None)
+        job.signals.failed.connect(lambda message, g=gen: self._on_update_failed(g, message))
         job.signals.finished.connect(self._emit_idle)
 
     def _on_refined(self, gen: int, seams, kind: str, payload) -> None:
@@ -341,15 +340,9 @@ class Document(QtCore.QObject):
 
     def wait_idle(self, msecs: int = 30000) -> bool:
         """Process events until no job is pending (for tests, screenshots and benchmarks)."""
-        timer = QtCore.QElapsedTimer()
-        timer.start()
-        app = QtCore.QCoreApplication.instance()
-        while not self.idle:
-            if timer.elapsed() > msecs:
-                return False
-            app.processEvents(QtCore.QEventLoop.AllEvents, 20)
-            QtCore.QThread.msleep(2)
-        app.processEvents()
+        if not process_events_until(lambda: self.idle, msecs):
+            return False
+        QtCore.QCoreApplication.processEvents()
         return True
 
     # --- selection ---------------------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from .document import Document
 from .style_model import StyleSetModel
 from .style_panel import StylePanel
 from .uv_view import UVView
-from .workers import ProcessWorker
+from .workers import ProcessWorker, process_events_until
 from .view3d import MeshView
 
 AUTOSAVE_MS = 1000
@@ -182,10 +182,10 @@ class MainWindow(QtWidgets.QMainWindow):
         job.signals.failed.connect(lambda message: (outcome.append(False), self.show_error(
             message if str(path) in message else f"{path}: cannot export the {what} ({message})")))
         doc.status.emit(f"exporting {what} to {path} ...")
-        if wait:
-            self._exports.wait(600000)
-            QtWidgets.QApplication.processEvents()
-        return bool(outcome and outcome[0]) if wait else True
+        if not wait:
+            return True
+        process_events_until(lambda: bool(outcome) or not self._exports.busy, 600000)
+        return bool(outcome and outcome[0])
 
     def export_uv_dialog(self) -> None:
         path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Export UV map", "", "OBJ (*.obj);;glTF (*.glb *.gltf)")

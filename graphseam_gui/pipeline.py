@@ -106,11 +106,16 @@ def predict(mesh: Mesh, model) -> np.ndarray:
     return probabilities
 
 
+def _timed(fn, *args):
+    """``(fn(*args), seconds it took)``: what the jobs hand back, so the stats panel can show where time goes."""
+    start = time.perf_counter()
+    value = fn(*args)
+    return value, time.perf_counter() - start
+
+
 def predict_job(emit, mesh: Mesh, model) -> tuple[np.ndarray, float]:
     """The app's prediction (run in the worker process): probabilities and the seconds they took."""
-    start = time.perf_counter()
-    probabilities = predict(mesh, model)
-    return probabilities, time.perf_counter() - start
+    return _timed(predict, mesh, model)
 
 
 # --- post-processing and unwrapping ----------------------------------------------------------------------------
@@ -147,17 +152,13 @@ def update_job(emit, mesh: Mesh, source: tuple, settings: SeamSettings) -> None:
         steps = [(values if kind == "labels" else np.zeros(mesh.n_edges, dtype=bool), True)]
     for seams, final in steps:
         emit("seams", (seams, shells(mesh, seams), final, time.perf_counter() - start))
-    start = time.perf_counter()
-    result = unwrap(mesh, seams, settings.quality)
-    emit("unwrap", (result, time.perf_counter() - start))
+    emit("unwrap", _timed(unwrap, mesh, seams, settings.quality))
 
 
 def refine_job(emit, mesh: Mesh, seams: np.ndarray):
     """The refined map of the live seams (run in the refine process): ``(UnwrapResult, seconds)``, final quality,
     what an export writes."""
-    start = time.perf_counter()
-    result = unwrap(mesh, seams, "final")
-    return result, time.perf_counter() - start
+    return _timed(unwrap, mesh, seams, "final")
 
 
 def unwrap(mesh: Mesh, seams: np.ndarray, quality: str = "preview"):
@@ -178,10 +179,7 @@ def export_job(emit, mesh: Mesh, seams: np.ndarray, path: str) -> dict:
     """File > Export UV map (run in the export process): the final-quality unwrap of ``seams``, written
     atomically to ``path``; returns the report."""
     result = unwrap(mesh, seams, "final")
-    try:
-        export_uv_map(path, mesh, result)
-    except OSError as exc:
-        raise GraphSeamError(f"{path}: {exc.strerror or exc}") from exc
+    _write(path, export_uv_map, path, mesh, result)
     return _plain(result.report)
 
 
@@ -189,11 +187,16 @@ def report_job(emit, mesh: Mesh, seams: np.ndarray, path: str, extra: dict) -> d
     """File > Export report (run in the export process): every figure of the final-quality unwrap of ``seams``
     plus ``extra`` (TPR/FPR/F1 against the labels), written atomically to ``path`` as JSON."""
     report = {**unwrap(mesh, seams, "final").report, **extra}
+    _write(path, write_report, path, report)
+    return _plain(report)
+
+
+def _write(path: str, fn, *args) -> None:
+    """Run the writer ``fn(*args)``; a file system error becomes a GraphSeamError naming ``path``."""
     try:
-        write_report(path, report)
+        fn(*args)
     except OSError as exc:
         raise GraphSeamError(f"{path}: {exc.strerror or exc}") from exc
-    return _plain(report)
 
 
 def _plain(obj):

@@ -39,6 +39,12 @@ class PlotView(QtWidgets.QWidget):
         self._render_timer.timeout.connect(self.render_now)
         self.renders = 0
 
+    def clear_scene(self) -> None:
+        """Remove every actor and colour bar (a new mesh is drawn from scratch); renders nothing."""
+        self.plotter.clear_actors()
+        for name in list(getattr(self.plotter, "scalar_bars", {}).keys()):
+            self.plotter.remove_scalar_bar(name, render=False)
+
     def request_render(self) -> None:
         """Render once when control returns to the event loop (many changes in a row cost one render)."""
         self._render_timer.start()

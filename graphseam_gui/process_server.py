@@ -14,8 +14,8 @@ pickler lets torch share tensors through a socket handshake that only ``multipro
 - ``("cancel", job_id)``; ``("stop",)``: queued jobs are dropped, a running one stops at its next ``emit``.
 
 Messages back: ``("message", job_id, kind, payload)`` for each ``emit`` and ``("message", job_id, "done", value)``
-for the return value, ``("failed", job_id, text)``, ``("cancelled", job_id)``, and ``("finished", job_id)`` last for every job, also a skipped
-one. A job is skipped (or stopped at its next ``emit``) when a newer job on the same channel (not None) is waiting:
+for the return value, ``("failed", job_id, text)``, ``("cancelled", job_id)``, and ``("finished", job_id)`` last
+for every job, also a skipped one. A job is skipped (or stopped at its next ``emit``) when a newer job on the same channel (not None) is waiting:
 a dragged slider only ever computes its latest value.
 """
 
@@ -28,7 +28,6 @@ import sys
 import threading
 import traceback
 from dataclasses import dataclass
-
 from multiprocessing.connection import Connection
 
 from core.errors import GraphSeamError
@@ -88,7 +87,7 @@ class _Inbox:
                 continue
             with self.ready:
                 if msg[0] == "cancel":  # also before the job started: it will not run then
-                    self.cancels.setdefault(msg[1], CancelToken()).cancel()
+                    self.token(msg[1]).cancel()
                 elif msg[0] == "stop":  # queued jobs are not run; a running one stops at its next emit
                     self.stopping = True
                     self.items = collections.deque(m for m in self.items if m[0] != "run")

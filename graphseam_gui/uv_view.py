@@ -39,9 +39,7 @@ class UVView(PlotView):
         document.seams_changed.connect(self.on_selection)
 
     def on_mesh(self) -> None:
-        self.plotter.clear_actors()
-        for name in list(getattr(self.plotter, "scalar_bars", {}).keys()):
-            self.plotter.remove_scalar_bar(name, render=False)
+        self.clear_scene()
         self.poly = self.actor = None
         square = pv.PolyData(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]]),
                              lines=np.array([5, 0, 1, 2, 3, 0]))

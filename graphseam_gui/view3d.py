@@ -54,10 +54,7 @@ class MeshView(PlotView):
     def on_mesh(self) -> None:
         mesh = self.doc.mesh
         p = self.plotter
-        p.clear_actors()
-        if hasattr(p, "scalar_bars"):
-            for name in list(p.scalar_bars.keys()):
-                p.remove_scalar_bar(name, render=False)
+        self.clear_scene()
         faces = np.column_stack([np.full(mesh.n_faces, 3), mesh.faces]).ravel()
         self.surface = pv.PolyData(mesh.vertices, faces)
         self.surface.cell_data["rgb"] = face_colors(mesh.n_faces, None, -1, False)

@@ -25,7 +25,7 @@ from PySide6 import QtCore
 
 from .process_server import CANCEL, Ref
 
-__all__ = ["CANCEL", "JobSignals", "ProcessJob", "ProcessWorker", "Ref"]
+__all__ = ["CANCEL", "JobSignals", "ProcessJob", "ProcessWorker", "Ref", "pickled", "process_events_until"]
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -123,7 +123,7 @@ class ProcessWorker(QtCore.QObject):
         proc.stdout.close()
         child = self._child = _Child(proc)
         for key, data in self._stored.items():
-            child.outbox.put(_frame(("put", key, data)))
+            child.outbox.put(pickled(("put", key, data)))
         threading.Thread(target=_write, args=(outgoing, child.outbox), daemon=True,
                          name=f"{self.name}-writer").start()
         threading.Thread(target=self._read, args=(incoming, child), daemon=True, name=f"{self.name}-reader").start()
@@ -131,16 +131,16 @@ class ProcessWorker(QtCore.QObject):
 
     def stop(self, timeout: float = 5.0) -> None:
         """Ask the child to exit: queued jobs are dropped, a running one stops at its next step (killed if it has
-        not exited after ``timeout`` s). Returns at once; the jobs it held fail."""
+        not exited after ``timeout`` s). Returns at once; the jobs it held, and those not sent yet, fail."""
         with self._lock:
             child, self._child = self._child, None
-            if child is None:
-                self._fail_jobs_of(None, "the background process was stopped", unsent=True)
-                return
-            child.dead = child.stopping = True
-            child.outbox.put(_frame(("stop",)))
-            child.outbox.put(None)
-        threading.Thread(target=_reap, args=(child.proc, timeout), daemon=True, name=f"{self.name}-reaper").start()
+            if child is not None:
+                child.dead = child.stopping = True
+                child.outbox.put(pickled(("stop",)))
+                child.outbox.put(None)
+        if child is not None:
+            threading.Thread(target=_reap, args=(child.proc, timeout), daemon=True,
+                             name=f"{self.name}-reaper").start()
         self._fail_jobs_of(child, "the background process was stopped", unsent=True)
 
     @property
@@ -153,17 +153,20 @@ class ProcessWorker(QtCore.QObject):
     def put(self, key: str, value) -> None:
         """Store ``value`` in the child under ``key``. Pickled here and now (1.4 ms for an 8k-face mesh): the
         writer thread must not read an object the UI thread may still be filling (lazily cached topology)."""
-        data = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+        self.put_pickled(key, pickled(value))
+
+    def put_pickled(self, key: str, data: bytes) -> None:
+        """:meth:`put` of a value already pickled with :func:`pickled` (one pickling for several workers)."""
         with self._lock:
             self._stored[key] = data
             if self._child is not None and not self._child.dead:
-                self._child.outbox.put(_frame(("put", key, data)))
+                self._child.outbox.put(pickled(("put", key, data)))
 
     def submit(self, fn, *args, channel: str | None = None) -> ProcessJob:
         """Queue ``fn(emit, *args)``. The job is sent when control returns to the event loop, so the caller's
         connections to ``job.signals`` exist before anything can arrive (a signal nobody is connected to yet is
         lost)."""
-        frame_payload = pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL)  # raises here if it cannot go
+        frame_payload = pickled((fn, args))  # raises here if it cannot go
         with self._lock:
             self._next_id += 1
             job = ProcessJob(self._next_id, channel, self)
@@ -178,16 +181,16 @@ class ProcessWorker(QtCore.QObject):
             if job.done:
                 return  # stopped before it was sent
             child = job.child = self._live_child()
-            child.outbox.put(_frame(("run", job.job_id, job.channel, payload)))
+            child.outbox.put(pickled(("run", job.job_id, job.channel, payload)))
             if job.cancel_requested:  # cancelled before it was sent
-                child.outbox.put(_frame(("cancel", job.job_id)))
+                child.outbox.put(pickled(("cancel", job.job_id)))
 
     def cancel(self, job: ProcessJob) -> None:
         """Ask the job to stop: at its next cancel check (it gets ``cancelled``), or before it starts."""
         with self._lock:
             job.cancel_requested = True
             if job.child is not None and not job.child.dead and not job.done:
-                job.child.outbox.put(_frame(("cancel", job.job_id)))
+                job.child.outbox.put(pickled(("cancel", job.job_id)))
 
     @property
     def busy(self) -> bool:
@@ -195,15 +198,7 @@ class ProcessWorker(QtCore.QObject):
 
     def wait(self, msecs: int = 30000) -> bool:
         """Process events until every job has finished (tests, benchmarks, closing the window)."""
-        timer = QtCore.QElapsedTimer()
-        timer.start()
-        app = QtCore.QCoreApplication.instance()
-        while self.busy:
-            if timer.elapsed() > msecs:
-                return False
-            app.processEvents(QtCore.QEventLoop.AllEvents, 20)
-            QtCore.QThread.msleep(2)
-        return True
+        return process_events_until(lambda: not self.busy, msecs)
 
     # --- plumbing ----------------------------------------------------------------------------------------------
 
@@ -275,9 +270,24 @@ class ProcessWorker(QtCore.QObject):
                 pass
 
 
-def _frame(msg) -> bytes:
-    """A message to a child, pickled on the caller's thread (the standard pickler: see process_server)."""
-    return pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+def pickled(value) -> bytes:
+    """``value`` pickled on the caller's thread with the standard pickler (see process_server), as every message
+    to a child is."""
+    return pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def process_events_until(done, msecs: int) -> bool:
+    """Keep the event loop running until ``done()`` is true (False after ``msecs`` ms): the one way the app, its
+    tests and its benchmarks wait for background work without blocking the window."""
+    timer = QtCore.QElapsedTimer()
+    timer.start()
+    app = QtCore.QCoreApplication.instance()
+    while not done():
+        if timer.elapsed() > msecs:
+            return False
+        app.processEvents(QtCore.QEventLoop.AllEvents, 20)
+        QtCore.QThread.msleep(2)
+    return True
 
 
 def _write(conn, outbox) -> None:
