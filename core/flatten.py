@@ -1,9 +1,14 @@
-"""Flattening the shells of a cut mesh: LSCM (libigl) for a fast conformal start, SLIM (libigl, symmetric
-Dirichlet) for a low-distortion refinement, and a Tutte embedding as the flip-free fallback.
+"""Flattening the shells of a cut mesh: LSCM for a fast conformal start, SLIM (symmetric Dirichlet) for a
+low-distortion refinement, and a Tutte embedding as the flip-free fallback.
 
 All shells are solved together: one LSCM solve with two pinned vertices per shell and one SLIM problem over all
 shells. libigl holds the GIL, so threads over shells gain nothing (measured: 4 LSCM solves took 0.31 s serially
 and 0.37 s on two threads); batching the shells into one sparse system is the parallelism that pays.
+
+Two implementations of LSCM and SLIM, chosen by system size (:func:`core.sparse_solve.backend_for`): libigl's
+(Eigen's sparse Cholesky; fastest for small systems, so the live preview uses it) and ours in
+:mod:`core.parametrize` on MKL PARDISO (threaded, nested dissection, ordering reused across SLIM iterations;
+2-20x faster from about 40k unknowns). Both give the same LSCM map; our SLIM runs a line search per shell.
 
 Every result is normalized per shell: positive orientation, UV area equal to 3D area, centred on the origin.
 """
@@ -13,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import time
+import warnings
 
 import igl
 import numpy as np
@@ -20,9 +26,11 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import spsolve
 
+from . import parametrize
 from .arrays import unique, unique_pairs
 from .cut import CutMesh
 from .distortion import jacobian_terms
+from .sparse_solve import backend_for, solve_spd
 
 METHOD_LSCM, METHOD_TUTTE, METHOD_SLIM = 0, 1, 2
 METHOD_NAMES = ("lscm", "tutte", "slim")
@@ -161,9 +169,17 @@ def _lscm_solve(cut: CutMesh, shells: np.ndarray, uv: np.ndarray) -> np.ndarray:
     bc = np.zeros((2 * len(shells), 2))
     bc[len(shells):, 0] = np.maximum(d, 1e-9)
     with np.errstate(all="ignore"):
-        sol, _ = igl.lscm(cut.vertices[verts], faces, loc.astype(np.int64), bc)
+        if _own_solver(len(verts)):
+            sol = parametrize.lscm(cut.vertices[verts], faces, loc.astype(np.int64), bc)
+        else:
+            sol, _ = igl.lscm(cut.vertices[verts], faces, loc.astype(np.int64), bc)
     out[verts] = sol
     return out
+
+
+def _own_solver(n_vertices: int) -> bool:
+    """Whether a 2-coordinate problem over ``n_vertices`` uses :mod:`core.parametrize` (PARDISO) over libigl."""
+    return backend_for(2 * n_vertices) == "pardiso"
 
 
 def tutte(cut: CutMesh, shell: int) -> np.ndarray | None:
@@ -194,8 +210,7 @@ def tutte(cut: CutMesh, shell: int) -> np.ndarray | None:
     if len(fi):
         lff = lap[fi][:, fi].tocsc()
         rhs = -lap[fi][:, bnd] @ uv[bnd]
-        sol = spsolve(lff, rhs)
-        uv[fi] = sol.reshape(len(fi), 2)
+        uv[fi] = solve_spd(lff, rhs).reshape(len(fi), 2)
     return uv
 
 
@@ -207,7 +222,9 @@ def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.nda
     faces = cut.faces[fids]
     a = signed_areas(uv, faces)
     fin = np.isfinite(a)
-    eps = 1e-9 * float(np.median(np.abs(a[fin]))) if fin.any() else 0.0
+    # Relative to the mean face area (the shell's scale), not the median: a map that collapses most of a shell
+    # (LSCM of a nearly closed surface) has a median area many orders below any usable one.
+    eps = 1e-9 * float(np.abs(a[fin]).mean()) if fin.any() else 0.0
     region = np.zeros(len(cut.vertices), dtype=bool)
     region[faces[~(a > eps)].reshape(-1)] = True
     for _ in range(rings):
@@ -220,13 +237,41 @@ def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.nda
         return None
     loc = np.searchsorted(verts, e)
     n = len(verts)
-    adj = sp.coo_matrix((np.ones(2 * len(loc)), (np.r_[loc[:, 0], loc[:, 1]], np.r_[loc[:, 1], loc[:, 0]])),
-                        shape=(n, n)).tocsr()
-    adj.data[:] = 1.0
+    # Shell-boundary edges appear once among these half-edges (both faces of an interior edge touch the region).
+    lo, hi = loc.min(1), loc.max(1)
+    key = lo * n + hi
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    single = np.ones(len(ks), dtype=bool)
+    single[1:] &= ks[1:] != ks[:-1]
+    single[:-1] &= ks[:-1] != ks[1:]
+    on_boundary = np.zeros(len(key), dtype=bool)
+    on_boundary[order] = single
+
+    def adjacency(pairs):
+        m = sp.coo_matrix((np.ones(2 * len(pairs)), (np.r_[pairs[:, 0], pairs[:, 1]], np.r_[pairs[:, 1], pairs[:, 0]])),
+                          shape=(n, n)).tocsr()
+        m.data[:] = 1.0
+        return m
+
+    adj = adjacency(loc)
+    # A free vertex on the shell's boundary is averaged along the boundary only: the folded boundary stretch is
+    # straightened between the held vertices instead of being pulled into the shell (where it would fold again).
+    bnd_vertex = np.zeros(n, dtype=bool)
+    bnd_vertex[loc[on_boundary].reshape(-1)] = True
+    if bnd_vertex.any():
+        badj = adjacency(loc[on_boundary])
+        keep = sp.diags((~bnd_vertex).astype(float))
+        adj = (keep @ adj + sp.diags(bnd_vertex.astype(float)) @ badj).tocsr()
     lap = (sp.diags(np.asarray(adj.sum(1)).ravel()) - adj).tocsr()
     fi, ci = np.flatnonzero(free), np.flatnonzero(~free)
     out = uv.copy()
-    sol = spsolve(lap[fi][:, fi].tocsc(), -lap[fi][:, ci] @ uv[verts[ci]])
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sol = spsolve(lap[fi][:, fi].tocsc(), -lap[fi][:, ci] @ uv[verts[ci]])
+    except RuntimeError:
+        return None
     out[verts[fi]] = np.asarray(sol).reshape(len(fi), 2)
     if not np.isfinite(out).all() or (signed_areas(out, faces) <= eps).any():
         return None
@@ -299,9 +344,10 @@ def _flipped_shells(cut: CutMesh, uv: np.ndarray, bad_faces: np.ndarray) -> np.n
     if len(bad_faces) < len(cut.faces):
         bad_faces = np.r_[bad_faces, np.ones(len(cut.faces) - len(bad_faces), dtype=bool)]
     a = signed_areas(uv, cut.faces)
-    # Near-zero UV area counts as folded: it would round to zero or below once the atlas is scaled.
+    # Near-zero UV area (against the mean face area) counts as folded: it would round to zero or below once the
+    # atlas is scaled.
     fin = np.isfinite(a)
-    eps = 1e-9 * float(np.median(np.abs(a[fin]))) if fin.any() else 0.0
+    eps = 1e-9 * float(np.abs(a[fin]).mean()) if fin.any() else 0.0
     bad = (~fin) | ((a <= eps) & ~bad_faces) | ~np.isfinite(uv[cut.faces]).all(axis=(1, 2))
     return np.bincount(cut.shell_of_face, weights=bad, minlength=cut.n_shells) > 0
 
@@ -411,13 +457,10 @@ def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = 12,
     deadline = None if slim_seconds is None else t1 + slim_seconds
     n_faces = np.bincount(cut.shell_of_face, minlength=cut.n_shells)
     cap = slim_cap(slim_iterations, slim_work, int(n_faces[ok].sum()))
-    uv, iters = _slim(cut, start.uv, np.flatnonzero(ok), cap, slim_tolerance, degen, deadline)
-    # A Tutte start is far from the optimum: give those shells as many iterations again in their own solve.
+    # A Tutte start is far from the optimum: those shells get as many iterations again once the others stop.
     far = ok & (start.method == METHOD_TUTTE)
-    if far.any() and iters >= cap:
-        more_cap = slim_cap(slim_iterations, slim_work, int(n_faces[far].sum()))
-        uv, more = _slim(cut, uv, np.flatnonzero(far), more_cap, slim_tolerance, degen, deadline)
-        iters += more
+    extra = (far, slim_cap(slim_iterations, slim_work, int(n_faces[far].sum()))) if far.any() else None
+    uv, iters = _slim(cut, start.uv, np.flatnonzero(ok), cap, slim_tolerance, degen, deadline, extra)
     method = start.method.copy()
     method[ok & (iters > 0)] = METHOD_SLIM
     return FlattenResult(uv=uv, method=method, needs_disc=start.needs_disc, slim_iterations=iters,
@@ -425,31 +468,31 @@ def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = 12,
 
 
 def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tolerance: float, degen,
-          deadline: float | None = None):
+          deadline: float | None = None, extra: tuple[np.ndarray, int] | None = None):
+    """SLIM on ``shells``; ``extra = (far (n_shells,) bool, k)``: after ``iterations`` (if the tolerance did not
+    stop them), ``k`` more for the ``far`` shells only, in the same system when they hold most of its faces
+    (our solver; the others are held) or in a system of their own."""
     if not len(shells) or iterations <= 0:
         return uv, 0
     verts, faces, fids = _sub(cut, shells)
     start = uv.copy()
-    data = igl.slim_precompute(np.asfortranarray(cut.vertices[verts]), np.asfortranarray(faces.astype(np.int32)),
-                               np.asfortranarray(uv[verts]), igl.MappingEnergyType.SYMMETRIC_DIRICHLET,
-                               np.zeros(0, np.int32), np.zeros((0, 2)), 0.0)
-    energy = symmetric_dirichlet(cut, uv, fids)
-    done = 0
-    out = uv.copy()
-    for _ in range(iterations):
-        if deadline is not None and time.perf_counter() > deadline:
-            break
-        sol = np.asarray(igl.slim_solve(data, 1))[:, :2]
-        done += 1
-        trial = out.copy()
-        trial[verts] = sol
-        e = symmetric_dirichlet(cut, trial, fids)
-        if not np.isfinite(e):
-            break
-        out = trial
-        if energy - e < tolerance * energy:
-            break
-        energy = e
+    own = _own_solver(len(verts))
+    step = _slim_own(cut, verts, faces, fids, uv) if own else _slim_igl(cut, verts, faces, fids, uv)
+    out, done, converged = _slim_loop(cut, out=uv.copy(), verts=verts, step=step, iterations=iterations,
+                                      tolerance=tolerance, energy=symmetric_dirichlet(cut, uv, fids),
+                                      deadline=deadline)
+    if extra is not None and not converged and extra[1] > 0:
+        far, more = extra
+        far_faces = far[cut.shell_of_face[fids]]
+        if own and far_faces.mean() >= 0.5:
+            held = ~far[cut.shell_of_face[fids]]
+            out, k, _ = _slim_loop(cut, out=out, verts=verts, step=lambda: step(held), iterations=more,
+                                   tolerance=tolerance, energy=symmetric_dirichlet(cut, out, fids[far_faces]),
+                                   deadline=deadline, energy_of=lambda: step.far_energy(far_faces))
+            done += k
+        else:
+            out, k = _slim(cut, out, np.flatnonzero(far), more, tolerance, degen, deadline)
+            done += k
     # Any shell that came out broken keeps its start.
     broken = _flipped_shells(cut, out, degen) & np.isin(np.arange(cut.n_shells), shells)
     if broken.any():
@@ -457,3 +500,59 @@ def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tol
         out[m] = start[m]
     out = normalize_shells(cut, out, shells)
     return out, done
+
+
+def _slim_loop(cut, out, verts, step, iterations, tolerance, energy, deadline, energy_of=None):
+    """Run ``step()`` (returning new UVs of ``verts`` and the energy) until ``iterations``, the deadline or a
+    relative energy drop below ``tolerance``. Returns ``(uv, iterations run, stopped by the tolerance)``."""
+    done = 0
+    for _ in range(iterations):
+        if deadline is not None and time.perf_counter() > deadline:
+            break
+        try:
+            sol, e = step()
+        except RuntimeError:  # a singular proxy system: keep the last good iterate
+            break
+        if energy_of is not None:
+            e = energy_of()
+        done += 1
+        if not np.isfinite(e):
+            break
+        out = out.copy()
+        out[verts] = sol
+        if energy - e < tolerance * energy:
+            return out, done, True
+        energy = e
+    return out, done, False
+
+
+def _slim_igl(cut: CutMesh, verts, faces, fids, uv):
+    """One libigl SLIM iteration per call, returning the new UVs of ``verts`` and the energy."""
+    data = igl.slim_precompute(np.asfortranarray(cut.vertices[verts]), np.asfortranarray(faces.astype(np.int32)),
+                               np.asfortranarray(uv[verts]), igl.MappingEnergyType.SYMMETRIC_DIRICHLET,
+                               np.zeros(0, np.int32), np.zeros((0, 2)), 0.0)
+    full = uv.copy()
+
+    def step():
+        sol = np.asarray(igl.slim_solve(data, 1))[:, :2]
+        full[verts] = sol
+        return sol, symmetric_dirichlet(cut, full, fids)
+    return step
+
+
+def _slim_own(cut: CutMesh, verts, faces, fids, uv):
+    """One :class:`core.parametrize.Slim` iteration per call (shells keep separate line searches)."""
+    shell = np.unique(cut.shell_of_face[fids], return_inverse=True)[1]
+    slim = parametrize.Slim(cut.vertices[verts], faces, uv[verts], shell)
+
+    class Step:
+        def __call__(self, held_faces=None):
+            held = None
+            if held_faces is not None:
+                held = np.bincount(slim.shell, weights=held_faces, minlength=slim.n_shells) > 0
+            slim.iterate(held)
+            return slim.uv.copy(), slim.total_energy()
+
+        def far_energy(self, far_faces):
+            return slim.total_energy(np.bincount(slim.shell, weights=far_faces, minlength=slim.n_shells) > 0)
+    return Step()
