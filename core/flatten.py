@@ -18,13 +18,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import time
-import warnings
 
 import igl
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
-from scipy.sparse.linalg import spsolve
 
 from . import parametrize
 from .arrays import unique, unique_pairs
@@ -237,39 +235,14 @@ def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.nda
         return None
     loc = np.searchsorted(verts, e)
     n = len(verts)
-    # Shell-boundary edges appear once among these half-edges (both faces of an interior edge touch the region).
-    lo, hi = loc.min(1), loc.max(1)
-    key = lo * n + hi
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    single = np.ones(len(ks), dtype=bool)
-    single[1:] &= ks[1:] != ks[:-1]
-    single[:-1] &= ks[:-1] != ks[1:]
-    on_boundary = np.zeros(len(key), dtype=bool)
-    on_boundary[order] = single
-
-    def adjacency(pairs):
-        m = sp.coo_matrix((np.ones(2 * len(pairs)), (np.r_[pairs[:, 0], pairs[:, 1]], np.r_[pairs[:, 1], pairs[:, 0]])),
-                          shape=(n, n)).tocsr()
-        m.data[:] = 1.0
-        return m
-
-    adj = adjacency(loc)
-    # A free vertex on the shell's boundary is averaged along the boundary only: the folded boundary stretch is
-    # straightened between the held vertices instead of being pulled into the shell (where it would fold again).
-    bnd_vertex = np.zeros(n, dtype=bool)
-    bnd_vertex[loc[on_boundary].reshape(-1)] = True
-    if bnd_vertex.any():
-        badj = adjacency(loc[on_boundary])
-        keep = sp.diags((~bnd_vertex).astype(float))
-        adj = (keep @ adj + sp.diags(bnd_vertex.astype(float)) @ badj).tocsr()
+    adj = sp.coo_matrix((np.ones(2 * len(loc)), (np.r_[loc[:, 0], loc[:, 1]], np.r_[loc[:, 1], loc[:, 0]])),
+                        shape=(n, n)).tocsr()
+    adj.data[:] = 1.0
     lap = (sp.diags(np.asarray(adj.sum(1)).ravel()) - adj).tocsr()
     fi, ci = np.flatnonzero(free), np.flatnonzero(~free)
     out = uv.copy()
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            sol = spsolve(lap[fi][:, fi].tocsc(), -lap[fi][:, ci] @ uv[verts[ci]])
+        sol = solve_spd(lap[fi][:, fi].tocsr(), -lap[fi][:, ci] @ uv[verts[ci]])
     except RuntimeError:
         return None
     out[verts[fi]] = np.asarray(sol).reshape(len(fi), 2)
