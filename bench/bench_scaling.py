@@ -14,6 +14,7 @@ Writes bench/results/scaling.md.
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import statistics
 import sys
@@ -32,6 +33,7 @@ from bench_unwrap import noisy_probabilities, table  # noqa: E402
 from core.io import load_mesh  # noqa: E402
 from core.postprocess import PostprocessParams, merge_small_shells  # noqa: E402
 from core.skeleton import seam_eligible, skeletonize  # noqa: E402
+from core.sparse_solve import PARDISO_MIN_UNKNOWNS, backend_for  # noqa: E402
 from core.steiner import distortion_steiner_tree  # noqa: E402
 from core.mesh import Mesh  # noqa: E402
 from core.unwrap import SLIM_WORK, UnwrapOptions, unwrap  # noqa: E402
@@ -106,6 +108,8 @@ def main() -> int:
     parser.add_argument("--max-faces", type=int, default=2_000_000)
     parser.add_argument("--trace-max-faces", type=int, default=2_000_000,
                         help="skip the (slow) tracemalloc pass above this size")
+    parser.add_argument("--no-baseline", action="store_true",
+                        help="skip the side-by-side run with libigl's LSCM and SLIM at every size")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     src = DATA / "makehuman" / "proxymeshes" / "female1605.obj"
@@ -114,12 +118,12 @@ def main() -> int:
         return 1
     params = PostprocessParams()
     mesh = load_mesh(src)
-    rows, mem_rows = [], []
+    rows, mem_rows, base_rows = [], [], []
     for split in SPLITS:
         mesh = subdivide(mesh, split)
         if mesh.n_faces > args.max_faces:
             break
-        runs = 5 if mesh.n_faces < 20_000 else 3 if mesh.n_faces < 200_000 else 1
+        runs = 5 if mesh.n_faces < 20_000 else 3
         print(f"{mesh.n_faces} faces, {runs} run(s)...", file=sys.stderr)
         p = noisy_probabilities(mesh, mesh.uv_seams, seed=1)
         times = {k: [] for k in STAGES + ("unwrap",)}
@@ -152,6 +156,22 @@ def main() -> int:
 
         if mesh.n_faces <= args.trace_max_faces:
             run_stages(mesh, p, params, traced)
+        if not args.no_baseline:
+            # The same pipeline with libigl's LSCM and SLIM at every size (the solver before PARDISO), one run.
+            os.environ["GRAPHSEAM_SOLVER"] = "superlu"
+            try:
+                t = time.perf_counter()
+                base = run_stages(mesh, p, params, lambda name, fn: fn())
+                base_s = time.perf_counter() - t
+            finally:
+                os.environ.pop("GRAPHSEAM_SOLVER", None)
+            now_s = sum(med[k] for k in ("threshold", "skeleton", "merge", "dst", "unwrap"))
+            base_rows.append([str(mesh.n_faces), f"{base_s:.2f}", f"{now_s:.2f}", f"{base_s / now_s:.1f}x",
+                              f"{1000 * base.report['seconds']['lscm']:.0f}", f"{1000 * med['lscm']:.0f}",
+                              f"{1000 * base.report['seconds']['slim']:.0f}", f"{1000 * med['slim']:.0f}",
+                              str(base.report["slim_iterations"]), f"{base.report['area_distortion']:.4f}",
+                              f"{rep['area_distortion']:.4f}", str(base.report["flips"])])
+            print(base_rows[-1], file=sys.stderr)
         total = sum(med[k] for k in ("threshold", "skeleton", "merge", "dst", "unwrap"))
         rows.append([str(mesh.n_faces), str(runs), str(rep["slim_iterations"])] + [f"{1000 * med[k]:.0f}" for k in STAGES]
                     + [f"{total:.2f}", f"{statistics.median(cpu):.2f}", str(rep["flips"]), str(rep["shells"]),
@@ -171,11 +191,13 @@ def main() -> int:
         "",
         f"Machine: {machine_line()}. Mesh: MakeHuman female1605 proxy (3168 faces) subdivided, edges split in 2, then 3, "
         "then 3 (artist seams kept exactly); "
-        "probabilities derived from the artist seams (no trained model yet). Post-processing defaults "
+        "probabilities derived from the artist seams with noise (so every size has the same known answer). Post-processing defaults "
         f"(threshold {params.threshold}, skeleton distance {params.skeleton_distance}, min shell "
         f"{params.min_shell_faces}), final unwrap (LSCM + SLIM, xatlas packing) with the default size-aware SLIM "
         f"budget `slim_work={SLIM_WORK:_}` face-iterations per solve (at most `slim_iterations=12`; the "
-        "\"SLIM it.\" column is what ran, Tutte-started shells included).",
+        "\"SLIM it.\" column is what ran, Tutte-started shells included). Sparse solver: "
+        f"{'MKL PARDISO' if backend_for(PARDISO_MIN_UNKNOWNS) == 'pardiso' else 'SuperLU / libigl (pypardiso missing)'}"
+        f" from {PARDISO_MIN_UNKNOWNS:,} unknowns, libigl below.",
         "",
         verdict,
         "",
@@ -184,7 +206,18 @@ def main() -> int:
         table(["faces", "runs", "SLIM it."] + list(STAGES) + ["end to end s", "end to end CPU s", "flips", "shells",
                                                              "area dist.", "sym. Dirichlet", "added cuts"], rows),
         "",
-        "## Peak memory per stage (MiB, tracemalloc: numpy + Python only) and process peak RSS",
+        "## Side by side: libigl's LSCM and SLIM (Eigen, the solver before) against ours on MKL PARDISO",
+        "",
+        "Same mesh, same probabilities, same process, one libigl run right after the timed runs above "
+        "(`GRAPHSEAM_SOLVER=superlu` forces libigl at every size; by default systems from "
+        f"{PARDISO_MIN_UNKNOWNS:,} unknowns use PARDISO).",
+        "",
+        table(["faces", "libigl end to end s", "ours end to end s", "speed-up", "libigl lscm ms", "ours lscm ms",
+               "libigl slim ms", "ours slim ms", "libigl SLIM it.", "libigl area dist.", "ours area dist.",
+               "libigl flips"], base_rows) if base_rows else "(skipped: --no-baseline)",
+        "",
+        "## Peak memory per stage (MiB, tracemalloc: numpy + Python only, so not PARDISO's factor) and process "
+        "peak RSS",
         "",
         table(["faces", "threshold", "skeleton", "merge", "dst", "unwrap (cut+flatten+pack+figures)",
                "process peak RSS MiB (so far)"], mem_rows),

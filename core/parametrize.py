@@ -62,26 +62,39 @@ class FaceSystem:
     def __init__(self, n: int, faces: np.ndarray, gx: np.ndarray, gy: np.ndarray, area: np.ndarray):
         self.n, self.faces, self.gx, self.gy, self.area = n, faces, gx, gy, area
         self._area_G = None
-        self.G = gx[:, :, None] * gx[:, None, :] + gy[:, :, None] * gy[:, None, :]
+        self.G = np.empty((len(faces), 3, 3))
+        for i in range(3):  # entry by entry: half the time of the broadcast outer products at 1M faces
+            for j in range(3):
+                self.G[:, i, j] = gx[:, i] * gx[:, j] + gy[:, i] * gy[:, j]
         f = faces.astype(np.int64)
         # Off-diagonal corner pairs (i, j) of the 3x3 face block, in row-major order; the diagonal comes separately.
         oi, oj = np.array([0, 0, 1, 1, 2, 2]), np.array([1, 2, 0, 2, 0, 1])
-        r, c = f[:, oi].reshape(-1), f[:, oj].reshape(-1)
+        # Vertex pattern from one sort of the (row, col) keys of the off-diagonal entries, the diagonal merged in:
+        # key i*n+i precedes r*n+c exactly when i < r, or i == r < c.
+        key = (f[:, oi] * n + f[:, oj]).reshape(-1)
+        order = np.argsort(key)
+        ks = key[order]
+        first = np.ones(len(ks), dtype=bool)
+        first[1:] = ks[1:] != ks[:-1]
+        uk = ks[first]
+        ur, uc = uk // n, uk % n
+        off_final = np.arange(len(uk)) + ur + (uc > ur)
+        pos_off = np.empty(len(key), dtype=np.int64)
+        pos_off[order] = off_final[np.cumsum(first) - 1]
         diag = np.arange(n, dtype=np.int64)
-        # Vertex pattern: scipy sums the entries by row in C; one binary search in the sorted (row, col) keys
-        # locates each off-diagonal entry, and each vertex's diagonal is located once.
-        vp = sp.csr_matrix((np.ones(len(r) + n, dtype=np.float32), (np.r_[r, diag], np.r_[c, diag])), shape=(n, n))
-        vrow = np.repeat(diag, np.diff(vp.indptr))
-        keys = vrow * n + vp.indices
-        diag_pos = np.searchsorted(keys, diag * n + diag)
+        diag_final = np.searchsorted(uk, diag * n + diag) + diag
+        self.p = len(uk) + n
+        vrow = np.empty(self.p, dtype=np.int64)
+        vcol = np.empty(self.p, dtype=np.int64)
+        vrow[off_final], vcol[off_final] = ur, uc
+        vrow[diag_final], vcol[diag_final] = diag, diag
         vpos = np.empty((len(faces), 9), dtype=np.int64)
-        vpos[:, [0, 4, 8]] = diag_pos[f]
-        vpos[:, [1, 2, 3, 5, 6, 7]] = np.searchsorted(keys, r * n + c).reshape(-1, 6)
+        vpos[:, [0, 4, 8]] = diag_final[f]
+        vpos[:, [1, 2, 3, 5, 6, 7]] = pos_off.reshape(-1, 6)
         self.vpos = vpos.reshape(-1)
-        self.p = len(vp.indices)
-        vcol = vp.indices.astype(np.int64)
+        deg = np.bincount(ur, minlength=n).astype(np.int64) + 1
+        v_indptr = np.r_[0, np.cumsum(deg)]
         upper = vcol >= vrow
-        deg = np.diff(vp.indptr).astype(np.int64)
         deg_up = np.bincount(vrow[upper], minlength=n)
         k_all = np.arange(self.p, dtype=np.int64)
         k_up = k_all[upper]
@@ -96,15 +109,15 @@ class FaceSystem:
         off_up = np.arange(len(k_up)) - np.repeat(np.r_[0, np.cumsum(deg_up)[:-1]], deg_up)
         dest = np.repeat(u_start, deg_up) + off_up
         gather[dest], cols[dest] = k_up, vcol[k_up]
-        off_all = k_all - np.repeat(vp.indptr[:-1].astype(np.int64), deg)
+        off_all = k_all - np.repeat(v_indptr[:-1], deg)
         dest = np.repeat(u_start + deg_up, deg) + off_all
         gather[dest], cols[dest] = self.p + k_all, vcol + n
         # v rows: their upper vv entries.
         dest = np.repeat(self.indptr[n:2 * n], deg_up) + off_up
         gather[dest], cols[dest] = 2 * self.p + k_up, vcol[k_up] + n
         self.gather, self.indices = gather, cols.astype(np.int32)
-        self.row_of = np.repeat(np.arange(2 * n, dtype=np.int64), np.diff(self.indptr))
-        self.diag = np.flatnonzero(self.row_of == self.indices)
+        # Every row starts with its diagonal (u rows: uu columns >= i; v rows: vv columns >= n + i).
+        self.diag = self.indptr[:2 * n]
 
     def matrix(self, uu: np.ndarray, uv: np.ndarray, vv: np.ndarray) -> sp.csr_matrix:
         """Upper-triangular CSR of ``sum_f [[uu_f, uv_f], [uv_f^T, vv_f]]`` for per-face ``(F,3,3)`` blocks
@@ -152,8 +165,8 @@ def lscm(vertices: np.ndarray, faces: np.ndarray, pins: np.ndarray, pin_uv: np.n
     # Pinned unknowns: identity rows and columns (their couplings moved to the right-hand side), pattern kept.
     is_fixed = np.zeros(2 * n, dtype=bool)
     is_fixed[fixed] = True
-    L.data[is_fixed[system.row_of] | is_fixed[system.indices]] = 0.0
-    L.data[system.diag[is_fixed[system.row_of[system.diag]]]] = 1.0
+    L.data[np.repeat(is_fixed, np.diff(L.indptr)) | is_fixed[system.indices]] = 0.0
+    L.data[system.diag[is_fixed]] = 1.0
     rhs[fixed] = x[fixed]
     solver = SPDSolver(L, upper=True)
     try:

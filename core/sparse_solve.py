@@ -5,7 +5,7 @@ Backends, fastest first (measured in ``bench/bench_solvers.py``):
 
 - ``pardiso``: Intel MKL PARDISO through ``pypardiso`` (nested-dissection ordering, threaded supernodal
   Cholesky; the ordering is kept when the pattern repeats). Used for large systems.
-- ``superlu``: SciPy's SuperLU (``splu``), always available. Used for small systems, where PARDISO's fixed
+- ``superlu``: SciPy's SuperLU (``splu``, COLAMD ordering as ``spsolve``), always available. Used for small systems, where PARDISO's fixed
   cost per call dominates, and wherever ``pypardiso`` cannot be imported.
 
 ``GRAPHSEAM_SOLVER`` (``auto``, ``pardiso`` or ``superlu``) overrides the choice.
@@ -71,6 +71,7 @@ class SPDSolver:
         self.backend = backend or backend_for(self.n)
         self._ps = None
         self._upper = None
+        self._ia = self._ja = None
         self._lu = None
         self.refactor(matrix)
 
@@ -83,8 +84,8 @@ class SPDSolver:
             if self.upper:
                 matrix = matrix + sp.triu(matrix, k=1, format="csr").T
             try:
-                self._lu = splu(sp.csc_matrix(matrix), permc_spec="MMD_AT_PLUS_A",
-                                options={"SymmetricMode": True})
+                # COLAMD, as scipy's spsolve: MMD on A^T + A was 100x slower on some disc-cut shells at 1M faces.
+                self._lu = splu(sp.csc_matrix(matrix), permc_spec="COLAMD")
             except RuntimeError as err:
                 raise RuntimeError(f"sparse factorization failed: {err}") from err
 
@@ -116,19 +117,39 @@ class SPDSolver:
         raise error
 
     def _run_pardiso(self, upper: sp.csr_matrix, phase: int) -> None:
+        if phase != 22 or self._ia is None:
+            # pypardiso converts the index arrays to 1-based int32 on every call (about 0.1 s at 1M faces);
+            # here once per pattern (phase 22 keeps the pattern).
+            self._ia = upper.indptr.astype(np.int32) + 1
+            self._ja = upper.indices.astype(np.int32) + 1
         self._upper = upper
-        self._ps.set_phase(phase)
-        try:
-            self._ps._call_pardiso(upper, np.zeros((self.n, 1)))
-        except Exception as err:  # pypardiso.PyPardisoError: not positive definite (-4), out of memory (-2)
-            raise RuntimeError(f"sparse factorization failed: {err}") from err
+        self._call(phase, np.zeros((self.n, 1)), "sparse factorization failed")
+
+    def _call(self, phase: int, b: np.ndarray, what: str) -> np.ndarray:
+        """One ``pardiso`` call (the arguments as in pypardiso's ``_call_pardiso``) on the stored upper triangle."""
+        import ctypes
+
+        ps = self._ps
+        x = np.zeros_like(b)
+        error = ctypes.c_int32(0)
+        i32p, f64p = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_double)
+        ps._mkl_pardiso(ps.pt.ctypes.data_as(ctypes.POINTER(ps._pt_type[0])), ctypes.byref(ctypes.c_int32(1)),
+                        ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(ps.mtype)),
+                        ctypes.byref(ctypes.c_int32(phase)), ctypes.byref(ctypes.c_int32(self.n)),
+                        self._upper.data.ctypes.data_as(f64p), self._ia.ctypes.data_as(i32p),
+                        self._ja.ctypes.data_as(i32p), ps.perm.ctypes.data_as(i32p),
+                        ctypes.byref(ctypes.c_int32(b.shape[1])), ps.iparm.ctypes.data_as(i32p),
+                        ctypes.byref(ctypes.c_int32(0)), b.ctypes.data_as(f64p), x.ctypes.data_as(f64p),
+                        ctypes.byref(error))
+        if error.value != 0:  # -4: not positive definite (zero pivot), -2: out of memory
+            raise RuntimeError(f"{what}: PARDISO error {error.value}")
+        return x
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         b = np.asarray(b, dtype=np.float64)
         if self.backend == "pardiso":
-            self._ps.set_phase(33)
-            x = self._ps._call_pardiso(self._upper, np.asfortranarray(b.reshape(self.n, -1)))
-            x = x.reshape(b.shape)
+            x = self._call(33, np.asfortranarray(b.reshape(self.n, -1)), "sparse solve failed")
+            x = np.ascontiguousarray(x).reshape(b.shape)
         else:
             x = self._lu.solve(b)
         if not np.isfinite(x).all():
@@ -144,6 +165,7 @@ class SPDSolver:
                 pass
             self._ps = None
             self._upper = None
+            self._ia = self._ja = None
 
     def __del__(self):
         self.close()
