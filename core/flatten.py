@@ -40,16 +40,13 @@ HOLE_COMPACTNESS = 0.2
 class FlattenResult:
     """``uv (Vc, 2)`` over cut vertices; per shell ``method (S,)`` int (METHOD_*), ``needs_disc (S,)`` bool
     (the shell has holes and would not flatten without flips: cut it into a disc and flatten again) and
-    ``slim_iterations`` run. ``interior_folds (S,)`` bool (or None): LSCM folded the shell only away from its
-    filled holes, so LSCM would fold its disc too; a caller that cuts it into a disc passes it as
-    ``tutte_shells`` to :func:`flatten` (at 1M faces this saves a 590k-face LSCM solve that folds again)."""
+    ``slim_iterations`` run."""
 
     uv: np.ndarray
     method: np.ndarray
     needs_disc: np.ndarray
     slim_iterations: int
     seconds: dict
-    interior_folds: np.ndarray | None = None
 
 
 def signed_areas(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -344,11 +341,9 @@ def carry_uv(old: CutMesh, new: CutMesh, uv: np.ndarray) -> np.ndarray:
 
 def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
             slim_tolerance: float = 1e-3, slim_seconds: float | None = None, shells: np.ndarray | None = None,
-            keep: FlattenResult | None = None, slim_work: int | None = None,
-            tutte_shells: np.ndarray | None = None) -> FlattenResult:
+            keep: FlattenResult | None = None, slim_work: int | None = None) -> FlattenResult:
     """Flatten every shell of ``cut`` (or only ``shells``, the others keeping their map from ``keep``, a result
     over the same cut: see :func:`carry_uv`; used when a few shells were re-cut, so the rest is not solved again).
-    ``tutte_shells``: shells that start from a Tutte embedding without trying LSCM (see ``interior_folds``).
 
     ``quality="preview"``: LSCM, with Tutte for shells where LSCM flips a face (or that contain zero-area
     faces). ``quality="final"``: the same start, then SLIM on the symmetric Dirichlet energy for up to
@@ -371,22 +366,17 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
     needs_disc = np.zeros(n, dtype=bool) if keep is None else keep.needs_disc.copy()
     method[sel] = METHOD_LSCM
     needs_disc[sel] = False
-    forced = np.zeros(n, dtype=bool)
-    if tutte_shells is not None:
-        forced[np.asarray(tutte_shells, dtype=np.int64)] = True
-    forced &= sel
-    lscm_shells = np.flatnonzero(~has_degen & sel & ~forced)
+    lscm_shells = np.flatnonzero(~has_degen & sel)
     # Shells with holes are flattened as discs: each hole closed by a fan that is dropped afterwards.
     work = fill_holes(cut)
     n_real = len(cut.vertices)
     uv = lscm(work, lscm_shells)
     uv = normalize_shells(work, uv, None if shells is None else np.flatnonzero(sel))
     bad = _flipped_shells(work, uv, degen)
-    bad = (bad | has_degen | forced) & sel
+    bad = (bad | has_degen) & sel
     loops = work.shell_stats["boundary_loops"]
     holes = cut.shell_stats["boundary_loops"] > 1
-    near_fill = _folds_near_filled_holes(work, uv, n_real, len(cut.faces), degen)
-    for s in np.flatnonzero(bad & ~has_degen & ~forced).tolist():
+    for s in np.flatnonzero(bad & ~has_degen).tolist():
         # A few folded faces (LSCM's free boundary can fold a sharp corner): untangle them locally first.
         for rings in (2, 5):
             fixed = repair_flips(work, uv, s, rings)
@@ -396,7 +386,7 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
                 break
     for s in np.flatnonzero(bad).tolist():
         # A shell with holes that still folds is better cut into a disc (the caller does) than Tutte-mapped.
-        t = tutte(work, s) if loops[s] == 1 and (forced[s] or not (holes[s] and not has_degen[s])) else None
+        t = tutte(work, s) if loops[s] == 1 and not (holes[s] and not has_degen[s]) else None
         if t is None:
             needs_disc[s] = True
             continue
@@ -408,27 +398,10 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
         mine = sel[cut.shell_of_vertex]
         uv[~mine] = keep.uv[~mine]
     start = FlattenResult(uv=uv, method=method, needs_disc=needs_disc, slim_iterations=0,
-                          seconds={"lscm": time.perf_counter() - t0, "slim": 0.0},
-                          interior_folds=needs_disc & ~near_fill)
+                          seconds={"lscm": time.perf_counter() - t0, "slim": 0.0})
     if quality == "final" and not needs_disc.any():
         return refine(cut, start, slim_iterations, slim_tolerance, slim_seconds, shells, slim_work)
     return start
-
-
-def _folds_near_filled_holes(work: CutMesh, uv: np.ndarray, n_real_vertices: int, n_real_faces: int,
-                              degen: np.ndarray) -> np.ndarray:
-    """``(n_shells,)`` bool: shells of the hole-filled ``work`` mesh with a folded face that touches a filling
-    fan (shares a vertex with one)."""
-    a = signed_areas(uv, work.faces)
-    fin = np.isfinite(a)
-    eps = 1e-9 * float(np.abs(a[fin]).mean()) if fin.any() else 0.0
-    folded = ~(a > eps)
-    folded[:len(degen)] &= ~degen
-    fan_vertex = np.zeros(len(work.vertices), dtype=bool)
-    fan_vertex[work.faces[n_real_faces:].reshape(-1)] = True
-    fan_vertex[n_real_vertices:] = True
-    near = folded & fan_vertex[work.faces].any(1)
-    return np.bincount(work.shell_of_face, weights=near, minlength=work.n_shells) > 0
 
 
 def slim_cap(slim_iterations: int, slim_work: int | None, n_faces: int) -> int:
@@ -464,8 +437,7 @@ def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = 12,
     method = start.method.copy()
     method[ok & (iters > 0)] = METHOD_SLIM
     return FlattenResult(uv=uv, method=method, needs_disc=start.needs_disc, slim_iterations=iters,
-                         seconds={"lscm": start.seconds["lscm"], "slim": time.perf_counter() - t1},
-                         interior_folds=start.interior_folds)
+                         seconds={"lscm": start.seconds["lscm"], "slim": time.perf_counter() - t1})
 
 
 def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tolerance: float, degen,

@@ -124,16 +124,13 @@ def _check_mesh(mesh: Mesh) -> None:
         raise MeshError(mesh.name, "vertex positions contain NaN or infinite values")
 
 
-def _flatten_again(old_cut, cut, fr, shells: np.ndarray, quality: str, options: UnwrapOptions,
-                   tutte_shells: np.ndarray | None = None):
+def _flatten_again(old_cut, cut, fr, shells: np.ndarray, quality: str, options: UnwrapOptions):
     """Flatten ``shells`` of ``cut``, a re-cut of ``old_cut`` whose extra seams lie inside those shells; every
-    other shell keeps its map from ``fr`` (everything is solved again if the shells themselves changed).
-    ``tutte_shells`` start from Tutte without LSCM (only while the shell ids are unchanged)."""
+    other shell keeps its map from ``fr`` (everything is solved again if the shells themselves changed)."""
     same = np.array_equal(cut.shell_of_face, old_cut.shell_of_face)
     keep = replace(fr, uv=carry_uv(old_cut, cut, fr.uv)) if same else None
     return flatten(cut, quality, options.slim_iterations, options.slim_tolerance, options.slim_seconds,
-                   shells=shells if same else None, keep=keep, slim_work=options.slim_work,
-                   tutte_shells=tutte_shells if same else None)
+                   shells=shells if same else None, keep=keep, slim_work=options.slim_work)
 
 
 def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions()) -> UnwrapResult:
@@ -159,9 +156,7 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
         added = np.union1d(added, more)
         seconds["cut"] += time.perf_counter() - t
         # Only the re-cut shells are solved again; the others keep their map (shell ids do not change).
-        # Shells LSCM folded away from their filled holes would fold as discs too: Tutte for them directly.
-        fr2 = _flatten_again(old_cut, cut, fr, np.flatnonzero(fr.needs_disc), "preview", options,
-                             tutte_shells=np.flatnonzero(fr.needs_disc & fr.interior_folds))
+        fr2 = _flatten_again(old_cut, cut, fr, np.flatnonzero(fr.needs_disc), "preview", options)
         fr2.seconds["lscm"] += fr.seconds["lscm"]
         fr = fr2
         if options.quality == "final":
