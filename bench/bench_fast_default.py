@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 import torch
 
@@ -23,7 +22,6 @@ from learning_common import (body_split, evaluate, inference_ms, machine_note, p
                              train_with_cpu_budget, write_table)
 
 from core.config import FeatureConfig, ModelConfig, TrainConfig, fast_default
-from core.training import train
 
 PAPER_FEATURES = FeatureConfig()
 RICH = FeatureConfig(vertex=("position", "normal", "gaussian_curvature"), edge=("dihedral", "length_ratio"))

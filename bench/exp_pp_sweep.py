@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 import torch
 
 from exp_common import (MH10000_DIR, MODELS_DIR, artist_figures, load_mh10000, machine_note, md_table, num,

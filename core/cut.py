@@ -143,7 +143,6 @@ def effective_seams(mesh: Mesh, cut: CutMesh) -> np.ndarray:
     """``(E,)`` bool: interior source edges whose two faces use different cut vertices at either endpoint,
     i.e. the seams that really open the surface (a lone seam edge with unsplit endpoints cuts nothing)."""
     topo = mesh.topology
-    ct = cut.topology
     # A source interior edge maps to two cut edges when it is cut, one when it is not.
     counts = np.bincount(cut.edge_to_source, minlength=mesh.n_edges)
     return topo.interior & (counts >= 2)

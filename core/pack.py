@@ -15,8 +15,6 @@ import numpy as np
 import xatlas
 from scipy.spatial import ConvexHull, QhullError
 
-from .flatten import signed_areas
-
 
 @dataclass(frozen=True)
 class PackOptions:

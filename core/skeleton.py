@@ -91,7 +91,6 @@ def polygon_topology(mesh: Mesh) -> PolygonTopology:
     fe = topo.face_edges
     pairs = np.stack([np.repeat(poly, 3), fe.reshape(-1)], 1)
     pairs = pairs[~diag[pairs[:, 1]]]
-    n_e = max(topo.n_edges, 1)
     pairs = unique_pairs(pairs)
     n_p = int(poly.max()) + 1 if n_f else 0
     ptr = np.zeros(n_p + 1, dtype=np.int64)

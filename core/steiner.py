@@ -109,7 +109,7 @@ def preview_face_ratio(mesh: Mesh, seams: np.ndarray, faces: np.ndarray | None =
     shells holding them are solved (elsewhere D_f is meaningless)."""
     from .cut import make_discs
     from .distortion import face_distortion
-    from .flatten import degenerate_faces, lscm, normalize_shells
+    from .flatten import lscm, normalize_shells
 
     _, _, cut = make_discs(mesh, seams)
     shells = np.arange(cut.n_shells) if faces is None else unique(cut.shell_of_face[faces])

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .cut import cut_mesh, effective_seams, make_discs, relief_cuts
-from .distortion import FIGURES, distortion_report, face_distortion, seam_length, shell_figures
+from .distortion import FIGURES, distortion_report, seam_length
 from .errors import GraphSeamError, MeshError
 from .flatten import METHOD_NAMES, carry_uv, flatten, folded_shells, refine
 from .mesh import Mesh, check_edge_array

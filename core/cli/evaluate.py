@@ -6,7 +6,6 @@ all meshes (counts summed), and the same per mesh.
 
 from __future__ import annotations
 
-import json
 
 from ..io.atomic import atomic_write_json
 from ..metrics import confusion, rates, summed

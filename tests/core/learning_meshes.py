@@ -14,7 +14,7 @@ from core.mesh import Mesh
 def uv_cube(n: int = 4, size: float = 1.0, noise: float = 0.0, seed: int = 0, name: str | None = None) -> Mesh:
     """A closed cube with ``n x n`` quads (two triangles each) per side; each side is its own UV chart."""
     axes = [(0, 1, 2, 1.0), (0, 1, 2, -1.0), (1, 2, 0, 1.0), (1, 2, 0, -1.0), (2, 0, 1, 1.0), (2, 0, 1, -1.0)]
-    positions, faces, corner_uvs = [], [], []
+    positions, faces = [], []
     t = np.linspace(-1.0, 1.0, n + 1)
     for side, (a, b, c, sign) in enumerate(axes):
         grid = np.zeros((n + 1, n + 1, 3))

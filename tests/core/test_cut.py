@@ -1,5 +1,4 @@
 import numpy as np
-import pytest
 import trimesh
 
 from core.cut import cut_mesh, effective_seams, make_discs

@@ -15,7 +15,6 @@ from tests.core.test_cut import grid
 
 def noisy_probabilities(mesh, seams, seed=0, noise=0.25):
     """Seam probabilities derived from known seams: high on them, fading over two rings, plus noise."""
-    import scipy.sparse as sp
     from scipy.sparse.csgraph import dijkstra
     from core.mesh import vertex_graph
     sv = np.unique(mesh.edges[seams])
@@ -67,7 +66,6 @@ def test_merge_small_shells_merges_into_the_longest_neighbour():
     cube = uv_cube(3)
     # Seams: the cube's sides, plus a loop around one quad of side 0 (a 2-face shell).
     seams = cube.uv_seams.copy()
-    f0 = 0
     quad = cube.topology.face_edges[[0, 1]].reshape(-1)
     ring = np.setdiff1d(quad, np.intersect1d(cube.topology.face_edges[0], cube.topology.face_edges[1]))
     seams[ring] = True

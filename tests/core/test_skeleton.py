@@ -1,10 +1,8 @@
 import numpy as np
-import pytest
 import scipy.sparse as sp
 from hypothesis import given, settings, strategies as st
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-from core.mesh import Mesh, edge_ids
 from core.skeleton import one_edge_thick, polygon_topology, seam_eligible, skeletonize, vertex_probabilities
 from tests.core.learning_meshes import uv_cube
 from tests.core.test_cut import grid

@@ -1,6 +1,5 @@
 import networkx as nx
 import numpy as np
-import pytest
 
 from core.mesh import edge_ids, shell_labels
 from core.steiner import distortion_steiner_tree, steiner_tree_edges
