@@ -175,9 +175,17 @@ def _lscm_solve(cut: CutMesh, shells: np.ndarray, uv: np.ndarray) -> np.ndarray:
     return out
 
 
-def _own_solver(n_vertices: int) -> bool:
+SLIM_PARDISO_MIN_UNKNOWNS = 0
+"""Our SLIM on PARDISO is used at every size: measured 2-2.4x faster than libigl's over a final unwrap from
+5.9k to 26.8k faces (``bench/results/unwrap.md``); LSCM switches at ``PARDISO_MIN_UNKNOWNS``, below which
+``igl.lscm`` is faster."""
+
+
+def _own_solver(n_vertices: int, min_unknowns: int | None = None) -> bool:
     """Whether a 2-coordinate problem over ``n_vertices`` uses :mod:`core.parametrize` (PARDISO) over libigl."""
-    return backend_for(2 * n_vertices) == "pardiso"
+    if min_unknowns is None:
+        return backend_for(2 * n_vertices) == "pardiso"
+    return backend_for(2 * n_vertices, min_unknowns) == "pardiso"
 
 
 def tutte(cut: CutMesh, shell: int) -> np.ndarray | None:
@@ -449,7 +457,7 @@ def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tol
         return uv, 0
     verts, faces, fids = _sub(cut, shells)
     start = uv.copy()
-    own = _own_solver(len(verts))
+    own = _own_solver(len(verts), SLIM_PARDISO_MIN_UNKNOWNS)
     step = _slim_own(cut, verts, faces, fids, uv) if own else _slim_igl(cut, verts, faces, fids, uv)
     out, done, converged = _slim_loop(cut, out=uv.copy(), verts=verts, step=step, iterations=iterations,
                                       tolerance=tolerance, energy=symmetric_dirichlet(cut, uv, fids),

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .sparse_solve import SPDSolver
+from .sparse_solve import SPDSolver, backend_for
 
 PROXIMAL = 1e-5
 """Proximal weight that fixes each shell's translation in SLIM's proxy, relative to the mean diagonal of the
@@ -274,7 +274,8 @@ class Slim:
         L.data[self.system.diag] += self.mu
         rhs += self.mu * np.r_[self.uv[:, 0], self.uv[:, 1]]
         if self.solver is None:
-            self.solver = SPDSolver(L, upper=True)
+            # PARDISO at every size when present: SLIM re-factors the same pattern, which SuperLU cannot reuse.
+            self.solver = SPDSolver(L, upper=True, backend=backend_for(2 * self.n, 0))
         else:
             self.solver.refactor(L)
         x = self.solver.solve(rhs)

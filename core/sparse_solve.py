@@ -21,6 +21,11 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+PARDISO_THREADS = max(1, min(8, os.cpu_count() or 1))
+"""Threads for every PARDISO call, set per call: a process whose OpenMP runtime another library configured
+(torch sets its thread count) would otherwise factor with another count, and the last bits of the result, then
+SLIM's line-search decisions, would depend on which process ran it."""
+
 PARDISO_MIN_UNKNOWNS = 40_000
 """``auto`` uses PARDISO from this many unknowns on (below it SuperLU is as fast or faster)."""
 
@@ -31,6 +36,10 @@ def _pardiso():
     """The ``pypardiso`` module, or None when it (or MKL) is not installed."""
     global _pardiso_module
     if _pardiso_module is None:
+        # MKL's conditional numerical reproducibility: without it the last bits of a factorization depend on the
+        # code path MKL picks at load (a process that loaded torch first differs by 5e-15), which can flip a SLIM
+        # line-search decision, so the app's refined map and an export would differ by 3e-8.
+        os.environ.setdefault("MKL_CBWR", "AUTO,STRICT")
         if not os.environ.get("PYPARDISO_MKL_RT"):
             # pypardiso otherwise searches the whole environment tree for MKL (about 1 s per process start).
             libs = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libmkl_rt.so*")), key=len)
@@ -45,14 +54,14 @@ def _pardiso():
     return _pardiso_module or None
 
 
-def backend_for(n_unknowns: int) -> str:
-    """The backend ``auto`` picks for a system of ``n_unknowns``."""
+def backend_for(n_unknowns: int, min_unknowns: int = PARDISO_MIN_UNKNOWNS) -> str:
+    """The backend ``auto`` picks for a system of ``n_unknowns`` (PARDISO from ``min_unknowns`` on)."""
     choice = os.environ.get("GRAPHSEAM_SOLVER", "auto").strip().lower()
     if choice not in ("auto", "pardiso", "superlu"):
         raise ValueError(f"GRAPHSEAM_SOLVER must be auto, pardiso or superlu, got {choice!r}")
     if choice == "superlu" or _pardiso() is None:
         return "superlu"
-    if choice == "pardiso" or n_unknowns >= PARDISO_MIN_UNKNOWNS:
+    if choice == "pardiso" or n_unknowns >= min_unknowns:
         return "pardiso"
     return "superlu"
 
@@ -130,6 +139,15 @@ class SPDSolver:
         import ctypes
 
         ps = self._ps
+        previous = ps.libmkl.MKL_Set_Num_Threads_Local(ctypes.c_int(PARDISO_THREADS))
+        try:
+            return self._call_unthreaded(ps, phase, b, what)
+        finally:
+            ps.libmkl.MKL_Set_Num_Threads_Local(ctypes.c_int(previous))
+
+    def _call_unthreaded(self, ps, phase: int, b: np.ndarray, what: str) -> np.ndarray:
+        import ctypes
+
         x = np.zeros_like(b)
         error = ctypes.c_int32(0)
         i32p, f64p = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_double)

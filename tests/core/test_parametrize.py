@@ -184,3 +184,20 @@ def test_backend_choice(monkeypatch):
     assert sparse_solve.backend_for(10) == "superlu"
     expected = "pardiso" if HAS_PARDISO else "superlu"
     assert sparse_solve.backend_for(sparse_solve.PARDISO_MIN_UNKNOWNS) == expected
+
+
+@pytest.mark.data
+@pytest.mark.skipif(not HAS_PARDISO, reason="pypardiso (MKL) is not installed")
+def test_pardiso_unwrap_of_the_makehuman_body_matches_libigl(mh_body, monkeypatch):
+    """The artist's seams of the real 26.8k-face body through the final unwrap, once with libigl and once with
+    our LSCM and SLIM on PARDISO: both flip-free, the same shells, and area distortion within 10 %."""
+    from core.unwrap import UnwrapOptions, unwrap
+
+    reports = {}
+    for backend in ("superlu", "pardiso"):
+        monkeypatch.setenv("GRAPHSEAM_SOLVER", backend)
+        reports[backend] = unwrap(mh_body, mh_body.uv_seams, UnwrapOptions(quality="final")).report
+    ours, ref = reports["pardiso"], reports["superlu"]
+    assert ours["flips"] == 0 and ref["flips"] == 0 and ours["shells"] == ref["shells"]
+    assert ours["area_distortion"] == pytest.approx(ref["area_distortion"], rel=0.10)
+    assert ours["symmetric_dirichlet"] <= ref["symmetric_dirichlet"] * 1.05
