@@ -5,10 +5,11 @@ All shells are solved together: one LSCM solve with two pinned vertices per shel
 shells. libigl holds the GIL, so threads over shells gain nothing (measured: 4 LSCM solves took 0.31 s serially
 and 0.37 s on two threads); batching the shells into one sparse system is the parallelism that pays.
 
-Two implementations of LSCM and SLIM, chosen by system size (:func:`core.sparse_solve.backend_for`): libigl's
-(Eigen's sparse Cholesky; fastest for small systems, so the live preview uses it) and ours in
-:mod:`core.parametrize` on MKL PARDISO (threaded, nested dissection, ordering reused across SLIM iterations;
-2-20x faster from about 40k unknowns). Both give the same LSCM map; our SLIM runs a line search per shell.
+Two implementations of LSCM and SLIM: libigl's (Eigen's sparse Cholesky) and ours in :mod:`core.parametrize` on
+MKL PARDISO (threaded, nested dissection, ordering reused across SLIM iterations). LSCM is chosen by system size
+(:func:`core.sparse_solve.backend_for`: ``igl.lscm`` is faster below 40k unknowns, so the live preview uses it);
+SLIM is ours at every size when PARDISO is installed (2-2.4x faster than libigl's from 5.9k faces up, and
+3-6x at 100k-1M). Both give the same LSCM map; our SLIM runs a line search per shell.
 
 Every result is normalized per shell: positive orientation, UV area equal to 3D area, centred on the origin.
 """

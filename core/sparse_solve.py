@@ -1,12 +1,13 @@
 """Sparse symmetric positive definite solves for flattening (LSCM, SLIM, Tutte): factor once, solve many
 right-hand sides, and factor again with new values on the same sparsity pattern (every SLIM iteration).
 
-Backends, fastest first (measured in ``bench/bench_solvers.py``):
+Backends, fastest first (measured side by side with libigl in ``bench/results/scaling.md``):
 
 - ``pardiso``: Intel MKL PARDISO through ``pypardiso`` (nested-dissection ordering, threaded supernodal
-  Cholesky; the ordering is kept when the pattern repeats). Used for large systems.
-- ``superlu``: SciPy's SuperLU (``splu``, COLAMD ordering as ``spsolve``), always available. Used for small systems, where PARDISO's fixed
-  cost per call dominates, and wherever ``pypardiso`` cannot be imported.
+  Cholesky; the ordering is kept when the pattern repeats). Used for large systems, and by SLIM at every
+  size (its re-factorizations reuse the ordering).
+- ``superlu``: SciPy's SuperLU (``splu``, COLAMD ordering as ``spsolve``), always available. Used for small
+  systems, where PARDISO's fixed cost per call dominates, and wherever ``pypardiso`` cannot be imported.
 
 ``GRAPHSEAM_SOLVER`` (``auto``, ``pardiso`` or ``superlu``) overrides the choice.
 """
