@@ -29,7 +29,7 @@ from . import parametrize
 from .arrays import unique, unique_pairs
 from .cut import CutMesh
 from .distortion import jacobian_terms
-from .sparse_solve import backend_for, solve_spd
+from .sparse_solve import PARDISO_MIN_UNKNOWNS, backend_for, solve_spd
 
 METHOD_LSCM, METHOD_TUTTE, METHOD_SLIM = 0, 1, 2
 METHOD_NAMES = ("lscm", "tutte", "slim")
@@ -176,16 +176,8 @@ def _lscm_solve(cut: CutMesh, shells: np.ndarray, uv: np.ndarray) -> np.ndarray:
     return out
 
 
-SLIM_PARDISO_MIN_UNKNOWNS = 0
-"""Our SLIM on PARDISO is used at every size: measured 2-2.4x faster than libigl's over a final unwrap from
-5.9k to 26.8k faces (``bench/results/unwrap.md``); LSCM switches at ``PARDISO_MIN_UNKNOWNS``, below which
-``igl.lscm`` is faster."""
-
-
-def _own_solver(n_vertices: int, min_unknowns: int | None = None) -> bool:
+def _own_solver(n_vertices: int, min_unknowns: int = PARDISO_MIN_UNKNOWNS) -> bool:
     """Whether a 2-coordinate problem over ``n_vertices`` uses :mod:`core.parametrize` (PARDISO) over libigl."""
-    if min_unknowns is None:
-        return backend_for(2 * n_vertices) == "pardiso"
     return backend_for(2 * n_vertices, min_unknowns) == "pardiso"
 
 
@@ -228,10 +220,7 @@ def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.nda
     fids = np.flatnonzero(cut.shell_of_face == shell)
     faces = cut.faces[fids]
     a = signed_areas(uv, faces)
-    fin = np.isfinite(a)
-    # Relative to the mean face area (the shell's scale), not the median: a map that collapses most of a shell
-    # (LSCM of a nearly closed surface) has a median area many orders below any usable one.
-    eps = 1e-9 * float(np.abs(a[fin]).mean()) if fin.any() else 0.0
+    eps = _fold_area(a)
     region = np.zeros(len(cut.vertices), dtype=bool)
     region[faces[~(a > eps)].reshape(-1)] = True
     for _ in range(rings):
@@ -322,14 +311,20 @@ def symmetric_dirichlet(cut: CutMesh, uv: np.ndarray, fids: np.ndarray) -> float
     return float((area * e).sum() / area.sum())
 
 
+def _fold_area(signed: np.ndarray) -> float:
+    """The UV area at or below which a face counts as folded: 1e-9 of the mean finite face area (it would round
+    to zero or below once the atlas is scaled). The mean, not the median: a map that collapses most of a shell
+    (LSCM of a nearly closed surface) has a median area many orders below any usable one."""
+    fin = np.isfinite(signed)
+    return 1e-9 * float(np.abs(signed[fin]).mean()) if fin.any() else 0.0
+
+
 def _flipped_shells(cut: CutMesh, uv: np.ndarray, bad_faces: np.ndarray) -> np.ndarray:
     if len(bad_faces) < len(cut.faces):
         bad_faces = np.r_[bad_faces, np.ones(len(cut.faces) - len(bad_faces), dtype=bool)]
     a = signed_areas(uv, cut.faces)
-    # Near-zero UV area (against the mean face area) counts as folded: it would round to zero or below once the
-    # atlas is scaled.
     fin = np.isfinite(a)
-    eps = 1e-9 * float(np.abs(a[fin]).mean()) if fin.any() else 0.0
+    eps = _fold_area(a)
     bad = (~fin) | ((a <= eps) & ~bad_faces) | ~np.isfinite(uv[cut.faces]).all(axis=(1, 2))
     return np.bincount(cut.shell_of_face, weights=bad, minlength=cut.n_shells) > 0
 
@@ -458,19 +453,18 @@ def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tol
         return uv, 0
     verts, faces, fids = _sub(cut, shells)
     start = uv.copy()
-    own = _own_solver(len(verts), SLIM_PARDISO_MIN_UNKNOWNS)
+    own = _own_solver(len(verts), parametrize.SLIM_PARDISO_MIN_UNKNOWNS)
     step = _slim_own(cut, verts, faces, fids, uv) if own else _slim_igl(cut, verts, faces, fids, uv)
-    out, done, converged = _slim_loop(cut, out=uv.copy(), verts=verts, step=step, iterations=iterations,
+    out, done, converged = _slim_loop(out=uv.copy(), verts=verts, step=step, iterations=iterations,
                                       tolerance=tolerance, energy=symmetric_dirichlet(cut, uv, fids),
                                       deadline=deadline)
     if extra is not None and not converged and extra[1] > 0:
         far, more = extra
         far_faces = far[cut.shell_of_face[fids]]
         if own and far_faces.mean() >= 0.5:
-            held = ~far[cut.shell_of_face[fids]]
-            out, k, _ = _slim_loop(cut, out=out, verts=verts, step=lambda: step(held), iterations=more,
+            out, k, _ = _slim_loop(out=out, verts=verts, step=lambda: step(held=~far), iterations=more,
                                    tolerance=tolerance, energy=symmetric_dirichlet(cut, out, fids[far_faces]),
-                                   deadline=deadline, energy_of=lambda: step.far_energy(far_faces))
+                                   deadline=deadline, energy_of=lambda: step.energy(far))
             done += k
         else:
             out, k = _slim(cut, out, np.flatnonzero(far), more, tolerance, degen, deadline)
@@ -484,7 +478,7 @@ def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tol
     return out, done
 
 
-def _slim_loop(cut, out, verts, step, iterations, tolerance, energy, deadline, energy_of=None):
+def _slim_loop(out, verts, step, iterations, tolerance, energy, deadline, energy_of=None):
     """Run ``step()`` (returning new UVs of ``verts`` and the energy) until ``iterations``, the deadline or a
     relative energy drop below ``tolerance``. Returns ``(uv, iterations run, stopped by the tolerance)``."""
     done = 0
@@ -524,17 +518,16 @@ def _slim_igl(cut: CutMesh, verts, faces, fids, uv):
 
 def _slim_own(cut: CutMesh, verts, faces, fids, uv):
     """One :class:`core.parametrize.Slim` iteration per call (shells keep separate line searches)."""
-    shell = np.unique(cut.shell_of_face[fids], return_inverse=True)[1]
+    ids, shell = np.unique(cut.shell_of_face[fids], return_inverse=True)
     slim = parametrize.Slim(cut.vertices[verts], faces, uv[verts], shell)
 
     class Step:
-        def __call__(self, held_faces=None):
-            held = None
-            if held_faces is not None:
-                held = np.bincount(slim.shell, weights=held_faces, minlength=slim.n_shells) > 0
-            slim.iterate(held)
+        """Shell masks are over the cut's shells; ``slim`` numbers its shells ``ids``."""
+
+        def __call__(self, held=None):
+            slim.iterate(None if held is None else held[ids])
             return slim.uv.copy(), slim.total_energy()
 
-        def far_energy(self, far_faces):
-            return slim.total_energy(np.bincount(slim.shell, weights=far_faces, minlength=slim.n_shells) > 0)
+        def energy(self, shells):
+            return slim.total_energy(shells[ids])
     return Step()

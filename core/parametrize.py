@@ -25,6 +25,10 @@ from .sparse_solve import SPDSolver, backend_for
 PROXIMAL = 1e-5
 """Proximal weight that fixes each shell's translation in SLIM's proxy, relative to the mean diagonal of the
 area-weighted Laplacian (a scale that the weights of a nearly degenerate face cannot blow up)."""
+SLIM_PARDISO_MIN_UNKNOWNS = 0
+"""Our SLIM runs on PARDISO at every size (``backend_for`` threshold): measured 2-2.4x faster than libigl's over a
+final unwrap from 5.9k to 26.8k faces (``bench/results/unwrap.md``); SLIM re-factors one pattern, which SuperLU
+cannot reuse. LSCM switches at ``sparse_solve.PARDISO_MIN_UNKNOWNS``, below which ``igl.lscm`` is faster."""
 LINE_SEARCH_HALVINGS = 12
 SINGULARITY_MARGIN = 0.8
 
@@ -60,7 +64,7 @@ class FaceSystem:
     holds ``P_i + n`` (columns >= i)."""
 
     def __init__(self, n: int, faces: np.ndarray, gx: np.ndarray, gy: np.ndarray, area: np.ndarray):
-        self.n, self.faces, self.gx, self.gy, self.area = n, faces, gx, gy, area
+        self.n, self.faces, self.area = n, faces, area
         self._area_G = None
         self.G = np.empty((len(faces), 3, 3))
         for i in range(3):  # entry by entry: half the time of the broadcast outer products at 1M faces
@@ -237,8 +241,8 @@ class Slim:
         self.uv = np.asarray(uv, dtype=np.float64).copy()
         self.energy = self.shell_energy(self.uv)
         self.solver: SPDSolver | None = None
-        lap_diag = np.bincount(faces.reshape(-1), weights=(self.area[:, None] * (self.gx ** 2 + self.gy ** 2)).reshape(-1),
-                               minlength=self.n)
+        lap_diag = np.bincount(faces.reshape(-1), minlength=self.n,
+                               weights=(self.area[:, None] * (self.gx ** 2 + self.gy ** 2)).reshape(-1))
         self.mu = PROXIMAL * float(lap_diag.mean()) if self.n else 0.0
 
     def shell_energy(self, uv: np.ndarray) -> np.ndarray:
@@ -274,8 +278,7 @@ class Slim:
         L.data[self.system.diag] += self.mu
         rhs += self.mu * np.r_[self.uv[:, 0], self.uv[:, 1]]
         if self.solver is None:
-            # PARDISO at every size when present: SLIM re-factors the same pattern, which SuperLU cannot reuse.
-            self.solver = SPDSolver(L, upper=True, backend=backend_for(2 * self.n, 0))
+            self.solver = SPDSolver(L, upper=True, backend=backend_for(2 * self.n, SLIM_PARDISO_MIN_UNKNOWNS))
         else:
             self.solver.refactor(L)
         x = self.solver.solve(rhs)

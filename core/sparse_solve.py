@@ -14,6 +14,7 @@ Backends, fastest first (measured side by side with libigl in ``bench/results/sc
 
 from __future__ import annotations
 
+import ctypes
 import glob
 import os
 import sys
@@ -60,11 +61,9 @@ def backend_for(n_unknowns: int, min_unknowns: int = PARDISO_MIN_UNKNOWNS) -> st
     choice = os.environ.get("GRAPHSEAM_SOLVER", "auto").strip().lower()
     if choice not in ("auto", "pardiso", "superlu"):
         raise ValueError(f"GRAPHSEAM_SOLVER must be auto, pardiso or superlu, got {choice!r}")
-    if choice == "superlu" or _pardiso() is None:
-        return "superlu"
-    if choice == "pardiso" or n_unknowns >= min_unknowns:
-        return "pardiso"
-    return "superlu"
+    if choice == "superlu" or (choice == "auto" and n_unknowns < min_unknowns):
+        return "superlu"  # decided without loading MKL (a preview-only process never loads it)
+    return "pardiso" if _pardiso() is not None else "superlu"
 
 
 class SPDSolver:
@@ -136,30 +135,24 @@ class SPDSolver:
         self._call(phase, np.zeros((self.n, 1)), "sparse factorization failed")
 
     def _call(self, phase: int, b: np.ndarray, what: str) -> np.ndarray:
-        """One ``pardiso`` call (the arguments as in pypardiso's ``_call_pardiso``) on the stored upper triangle."""
-        import ctypes
-
+        """One ``pardiso`` call (the arguments as in pypardiso's ``_call_pardiso``) on the stored upper triangle,
+        with ``PARDISO_THREADS`` threads."""
         ps = self._ps
-        previous = ps.libmkl.MKL_Set_Num_Threads_Local(ctypes.c_int(PARDISO_THREADS))
-        try:
-            return self._call_unthreaded(ps, phase, b, what)
-        finally:
-            ps.libmkl.MKL_Set_Num_Threads_Local(ctypes.c_int(previous))
-
-    def _call_unthreaded(self, ps, phase: int, b: np.ndarray, what: str) -> np.ndarray:
-        import ctypes
-
         x = np.zeros_like(b)
         error = ctypes.c_int32(0)
         i32p, f64p = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_double)
-        ps._mkl_pardiso(ps.pt.ctypes.data_as(ctypes.POINTER(ps._pt_type[0])), ctypes.byref(ctypes.c_int32(1)),
-                        ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(ps.mtype)),
-                        ctypes.byref(ctypes.c_int32(phase)), ctypes.byref(ctypes.c_int32(self.n)),
-                        self._upper.data.ctypes.data_as(f64p), self._ia.ctypes.data_as(i32p),
-                        self._ja.ctypes.data_as(i32p), ps.perm.ctypes.data_as(i32p),
-                        ctypes.byref(ctypes.c_int32(b.shape[1])), ps.iparm.ctypes.data_as(i32p),
-                        ctypes.byref(ctypes.c_int32(0)), b.ctypes.data_as(f64p), x.ctypes.data_as(f64p),
-                        ctypes.byref(error))
+        previous = ps.libmkl.MKL_Set_Num_Threads_Local(ctypes.c_int(PARDISO_THREADS))
+        try:
+            ps._mkl_pardiso(ps.pt.ctypes.data_as(ctypes.POINTER(ps._pt_type[0])), ctypes.byref(ctypes.c_int32(1)),
+                            ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(ps.mtype)),
+                            ctypes.byref(ctypes.c_int32(phase)), ctypes.byref(ctypes.c_int32(self.n)),
+                            self._upper.data.ctypes.data_as(f64p), self._ia.ctypes.data_as(i32p),
+                            self._ja.ctypes.data_as(i32p), ps.perm.ctypes.data_as(i32p),
+                            ctypes.byref(ctypes.c_int32(b.shape[1])), ps.iparm.ctypes.data_as(i32p),
+                            ctypes.byref(ctypes.c_int32(0)), b.ctypes.data_as(f64p), x.ctypes.data_as(f64p),
+                            ctypes.byref(error))
+        finally:
+            ps.libmkl.MKL_Set_Num_Threads_Local(ctypes.c_int(previous))
         if error.value != 0:  # -4: not positive definite (zero pivot), -2: out of memory
             raise RuntimeError(f"{what}: PARDISO error {error.value}")
         return x
