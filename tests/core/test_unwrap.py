@@ -169,7 +169,7 @@ def test_closed_character_without_seams_flattens_without_flips():
     assert result.report["flips"] == 0 and not result.flipped.any()
     assert result.report["shells"] == 1 and np.isfinite(result.corner_uvs).all()
     # The two-edge closing cut lets LSCM shrink most of the body to nothing; that map must count as folded
-    # (against the mean face area, not the median) so relief cuts open it: area distortion 0.30, was 1.64.
+    # (against the mean face area, not the median) so relief cuts open it: area distortion 0.32, was 1.64.
     assert result.report["area_distortion"] < 0.6 and result.report["added_cut_edges"] > 2
 
 
