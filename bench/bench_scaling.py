@@ -32,6 +32,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 from bench_unwrap import noisy_probabilities, table  # noqa: E402
 from core.io import load_mesh  # noqa: E402
 from core.postprocess import PostprocessParams, merge_small_shells  # noqa: E402
+from core.nested_seams import nested_seams  # noqa: E402
 from core.skeleton import seam_eligible, skeletonize  # noqa: E402
 from core.sparse_solve import PARDISO_MIN_UNKNOWNS, backend_for  # noqa: E402
 from core.steiner import distortion_steiner_tree  # noqa: E402
@@ -96,8 +97,14 @@ def run_stages(mesh, p, params, measure):
     """Run every stage once; ``measure(name, fn)`` runs ``fn`` and returns its result. The unwrap stages are
     timed by ``unwrap`` itself (its report's ``seconds``) and measured as one for memory."""
     cand = measure("threshold", lambda: (p >= params.threshold) & seam_eligible(mesh))
-    skel = measure("skeleton", lambda: skeletonize(mesh, cand, p, params.skeleton_distance))
-    merged = measure("merge", lambda: merge_small_shells(mesh, skel, params.min_shell_faces))
+    if params.nested:
+        # The default: one sweep thins and merges small shells (core.nested_seams); it is timed as "skeleton".
+        merged = measure("skeleton", lambda: nested_seams(mesh, p, cand, params.skeleton_distance,
+                                                          params.min_shell_faces))
+        measure("merge", lambda: merged)
+    else:
+        skel = measure("skeleton", lambda: skeletonize(mesh, cand, p, params.skeleton_distance))
+        merged = measure("merge", lambda: merge_small_shells(mesh, skel, params.min_shell_faces))
     seams = measure("dst", lambda: distortion_steiner_tree(mesh, merged))
     result = measure("unwrap", lambda: unwrap(mesh, seams, UnwrapOptions(quality="final")))
     return result
@@ -193,8 +200,8 @@ def main() -> int:
         "then 3 (artist seams kept exactly); "
         "probabilities derived from the artist seams with noise (so every size has the same known answer). Post-processing defaults "
         f"(threshold {params.threshold}, skeleton distance {params.skeleton_distance}, min shell "
-        f"{params.min_shell_faces}), final unwrap (LSCM + SLIM, xatlas packing) with the default size-aware SLIM "
-        f"budget `slim_work={SLIM_WORK:_}` face-iterations per solve (at most `slim_iterations=12`; the "
+        f"{params.min_shell_faces}; {'nested in the threshold: one sweep thins and merges small shells, timed as skeleton, so merge is 0' if params.nested else 'the paper per-threshold thinning, then the merge'}), final unwrap (LSCM + SLIM, xatlas packing) with the default size-aware SLIM "
+        f"budget `slim_work={SLIM_WORK:_}` face-iterations per solve (at most `slim_iterations={UnwrapOptions().slim_iterations}`, tolerance {UnwrapOptions().slim_tolerance:g}; the "
         "\"SLIM it.\" column is what ran, Tutte-started shells included). Sparse solver: "
         f"{'MKL PARDISO' if backend_for(PARDISO_MIN_UNKNOWNS) == 'pardiso' else 'SuperLU / libigl (pypardiso missing)'}"
         f" from {PARDISO_MIN_UNKNOWNS:,} unknowns, libigl below.",

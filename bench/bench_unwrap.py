@@ -28,8 +28,8 @@ sys.path.insert(0, str(ROOT))
 from core.distortion import distortion_report  # noqa: E402
 from core.io import load_mesh  # noqa: E402
 from core.mesh import Mesh, shell_labels, vertex_graph  # noqa: E402
-from core.postprocess import PostprocessParams, merge_small_shells, postprocess_stages  # noqa: E402
-from core.skeleton import seam_eligible, skeletonize  # noqa: E402
+from core.postprocess import PostprocessParams, postprocess_stages, pre_dst_seams  # noqa: E402
+from core.skeleton import seam_eligible  # noqa: E402
 from core.steiner import distortion_steiner_tree  # noqa: E402
 from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
 from core.checkpoint import load_model  # noqa: E402
@@ -157,9 +157,7 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams, mod
     rows.append(figures_row("xatlas.parametrize", f["seams"], f["shells"], f["rep"], t, f["util"]))
     timing["xatlas"] = t
     # Stage timings against the targets.
-    t_pp, _ = median_s(lambda: merge_small_shells(
-        mesh, skeletonize(mesh, (p >= params.threshold) & seam_eligible(mesh), p, params.skeleton_distance),
-        params.min_shell_faces), runs, "threshold_skeleton_merge")
+    t_pp, _ = median_s(lambda: pre_dst_seams(mesh, p, params), runs, "threshold_skeleton_merge")
     timing["threshold_skeleton_merge"] = t_pp
     t_dst, _ = median_s(lambda: distortion_steiner_tree(mesh, stages["merge"]), runs, "dst")
     timing["dst"] = t_dst

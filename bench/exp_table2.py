@@ -4,7 +4,8 @@ Rows (all on the same probabilities, all flattened by ``core.unwrap.unwrap(quali
 - thresholded seams (before post-processing);
 - DST alone: threshold -> small-shell merge -> Distortion Steiner Tree, no skeleton (``skeleton_distance=0``);
 - skeleton alone: threshold -> skeleton -> merge (``dst=False``);
-- skeleton + DST: the project's default ``postprocess``;
+- skeleton + DST: the project's default ``postprocess`` (skeleton and merge nested in the threshold);
+- the paper's per-threshold thinning and merge (``nested=False``), without and with DST, side by side;
 - skeleton + DST, then SLIM run longer (``slim_iterations=60``, tolerance 1e-5), the "more optimisation" refinement;
 - skeleton + DST, then xatlas on the predicted shells (``xatlas.parametrize`` on the mesh cut along the seams:
   xatlas may cut each shell further into charts), standing in for Autocuts / OptCuts, which are not available here;
@@ -83,10 +84,15 @@ def run_table2(test_set, probs, params: PostprocessParams = PostprocessParams(),
         t = time.perf_counter()
         dst_only = postprocess_stages(mesh, p, replace(params, skeleton_distance=0))["dst"]
         t_dst = time.perf_counter() - t
+        t = time.perf_counter()
+        paper = postprocess_stages(mesh, p, replace(params, nested=False))
+        t_paper = time.perf_counter() - t
         add("thresholded (BPP)", _ours(mesh, default["threshold"], ms))
         add("DST alone (no skeleton)", dict(_ours(mesh, dst_only, ms), post_seconds=t_dst))
         add("skeleton alone (no DST)", _ours(mesh, default["merge"], ms))
         add("skeleton + DST (default)", dict(_ours(mesh, default["dst"], ms), post_seconds=t_default))
+        add("paper's thinning + merge (nested off), no DST", _ours(mesh, paper["merge"], ms))
+        add("paper's thinning + merge (nested off) + DST", dict(_ours(mesh, paper["dst"], ms), post_seconds=t_paper))
         add("skeleton + DST, SLIM 60 iterations", _ours(mesh, default["dst"], ms, long_slim))
         add("skeleton + DST, then xatlas on the shells", xatlas_figures(mesh, default["dst"], ms))
         add("xatlas alone (whole mesh)", xatlas_figures(mesh, None, ms))

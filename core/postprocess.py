@@ -13,6 +13,7 @@ import numpy as np
 
 from .errors import GraphSeamError
 from .mesh import Mesh, shell_labels
+from .nested_seams import nested_seams
 from .skeleton import seam_eligible, skeletonize
 from .steiner import distortion_steiner_tree
 from .versioned import from_versioned_dict, to_versioned_dict
@@ -31,6 +32,9 @@ class PostprocessParams:
         min_shell_faces: shells with fewer faces are merged into a neighbour (0 or 1 = keep all).
         dst: run the Distortion Steiner Tree.
         dst_min_weight: floor keeping the DST edge weight ``1 - |D_f1 - D_f2|`` positive.
+        nested: skeleton and small-shell merge nested in the threshold (``core.nested_seams``: raising the
+            threshold never adds a seam); False runs the paper's per-threshold thinning (``core.skeleton``)
+            and then :func:`merge_small_shells`.
     """
 
     threshold: float = 0.5
@@ -38,6 +42,7 @@ class PostprocessParams:
     min_shell_faces: int = 25
     dst: bool = True
     dst_min_weight: float = 0.01
+    nested: bool = True
 
     def __post_init__(self):
         if not (0.0 <= float(self.threshold) <= 1.0):
@@ -127,18 +132,25 @@ def merge_small_shells(mesh: Mesh, seams: np.ndarray, min_faces: int,
 def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams(),
                        seconds: dict | None = None) -> dict[str, np.ndarray]:
     """The seams ``(E,)`` bool after each stage: ``threshold``, ``skeleton``, ``merge`` and (when
-    ``params.dst``) ``dst``. Wall time of each stage is written into ``seconds`` when given."""
+    ``params.dst``) ``dst``. Wall time of each stage is written into ``seconds`` when given.
+
+    With ``params.nested`` the skeleton and the merge are one sweep (:func:`core.nested_seams.nested_seams`);
+    ``skeleton`` is then that sweep without the small-shell rule, and ``merge`` the sweep with it (the seams
+    :func:`postprocess` returns), so ``merge`` need not be a subset of ``skeleton``."""
     p = check_probabilities(mesh, probabilities)
     out: dict[str, np.ndarray] = {}
     timings = {} if seconds is None else seconds
     t = time.perf_counter()
     out["threshold"] = (p >= params.threshold) & seam_eligible(mesh)
     timings["threshold"] = time.perf_counter() - t
+    d, m = int(params.skeleton_distance), int(params.min_shell_faces)
     t = time.perf_counter()
-    out["skeleton"] = skeletonize(mesh, out["threshold"], p, int(params.skeleton_distance))
+    out["skeleton"] = (nested_seams(mesh, p, out["threshold"], d) if params.nested
+                       else skeletonize(mesh, out["threshold"], p, d))
     timings["skeleton"] = time.perf_counter() - t
     t = time.perf_counter()
-    out["merge"] = merge_small_shells(mesh, out["skeleton"], int(params.min_shell_faces), p)
+    out["merge"] = (nested_seams(mesh, p, out["threshold"], d, m) if params.nested
+                    else merge_small_shells(mesh, out["skeleton"], m, p))
     timings["merge"] = time.perf_counter() - t
     if params.dst:
         t = time.perf_counter()
@@ -147,7 +159,19 @@ def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = Po
     return out
 
 
+def pre_dst_seams(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
+    """The seams before DST (threshold, skeleton, small shells) without the intermediate stages."""
+    p = check_probabilities(mesh, probabilities)
+    cand = (p >= params.threshold) & seam_eligible(mesh)
+    d, m = int(params.skeleton_distance), int(params.min_shell_faces)
+    if params.nested:
+        return nested_seams(mesh, p, cand, d, m)
+    return merge_small_shells(mesh, skeletonize(mesh, cand, p, d), m, p)
+
+
 def postprocess(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
     """Seam probabilities ``(E,)`` to seams ``(E,)`` bool (threshold, skeleton, small shells, DST)."""
-    stages = postprocess_stages(mesh, probabilities, params)
-    return stages["dst" if params.dst else "merge"]
+    seams = pre_dst_seams(mesh, probabilities, params)
+    if not params.dst:
+        return seams
+    return distortion_steiner_tree(mesh, seams, min_weight=params.dst_min_weight)

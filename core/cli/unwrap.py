@@ -25,6 +25,9 @@ def register(sub) -> None:
     p.add_argument("--skeleton-distance", type=int, default=None, help="skeleton distance in edges (default 3)")
     p.add_argument("--min-shell-faces", type=int, default=None, help="merge shells smaller than this")
     p.add_argument("--no-dst", action="store_true", help="skip the Distortion Steiner Tree")
+    p.add_argument("--paper-skeleton", action="store_true",
+                   help="the paper's per-threshold thinning and merge instead of the default threshold-nested one "
+                        "(docs/postprocess.md)")
     p.add_argument("--quality", choices=("preview", "final"), default="final")
     p.add_argument("--out", required=True, help="output .obj or .glb/.gltf")
     p.add_argument("--report", help="write every figure to this JSON file")
@@ -74,7 +77,7 @@ def run(args) -> int:
         threshold=defaults.threshold if args.threshold is None else args.threshold,
         skeleton_distance=defaults.skeleton_distance if args.skeleton_distance is None else args.skeleton_distance,
         min_shell_faces=defaults.min_shell_faces if args.min_shell_faces is None else args.min_shell_faces,
-        dst=not args.no_dst)
+        dst=not args.no_dst, nested=not args.paper_skeleton)
     seconds: dict[str, float] = {}
     probabilities = None
     if args.from_uv:

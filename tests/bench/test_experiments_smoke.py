@@ -74,10 +74,11 @@ def test_table2_variants(cubes):
     test = cubes[3:]
     probs = [np.clip(0.8 * s + 0.4 * rng.random(len(s)), 0, 1) for _, s in test]
     rows, data = exp_table2.run_table2(test, probs, log=lambda *_: None)
-    assert len(rows) == 9 and all(len(r) == len(exp_table2.HEADER) for r in rows)
+    assert len(rows) == 11 and all(len(r) == len(exp_table2.HEADER) for r in rows)
     assert rows[0][0] == "thresholded (BPP)" and rows[-1][0] == "artist seams, SLIM 60 iterations"
     assert all(math.isfinite(v) for v in _finite_cells(rows))
     assert all(f["flips"] == 0 for f in data["variants"]["skeleton + DST (default)"])
+    assert all(f["flips"] == 0 for f in data["variants"]["paper's thinning + merge (nested off) + DST"])
 
 
 def test_robustness_tables(cubes):

@@ -57,7 +57,7 @@ def test_cube_recovered_from_noisy_probabilities():
     for name in ("skeleton", "merge", "dst"):
         assert one_edge_thick(cube, stages[name]), name
     assert not (stages["skeleton"] & ~stages["threshold"]).any()
-    assert not (stages["merge"] & ~stages["skeleton"]).any()
+    assert not (stages["merge"] & ~stages["threshold"]).any()
     n, lab = shell_labels(cube, stages["merge"])
     assert np.bincount(lab).min() >= 10 or n == 1
 
@@ -79,15 +79,14 @@ def test_merge_small_shells_merges_into_the_longest_neighbour():
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 1000), t1=st.floats(0.05, 0.95), dt=st.floats(0.0, 0.5))
-def test_property_raising_threshold_never_adds_candidates(seed, t1, dt):
+def test_property_raising_threshold_never_adds_seams_before_dst(seed, t1, dt):
     g = grid(6)
     p = np.random.default_rng(seed).random(g.n_edges)
     t2 = min(1.0, t1 + dt)
     a, b = threshold_seams(g, p, t1), threshold_seams(g, p, t2)
     assert not (b & ~a).any()
-    # Every seam left before DST is a candidate at its own threshold, so raising the threshold can only
-    # take seams away from the pool they are drawn from.
-    for t, cand in ((t1, a), (t2, b)):
-        s = postprocess(g, p, PostprocessParams(threshold=t, dst=False, min_shell_faces=4))
+    s1, s2 = (postprocess(g, p, PostprocessParams(threshold=t, dst=False, min_shell_faces=4)) for t in (t1, t2))
+    assert not (s2 & ~s1).any()
+    for s, cand in ((s1, a), (s2, b)):
         assert not (s & ~cand).any()
         assert one_edge_thick(g, s)

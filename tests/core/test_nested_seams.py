@@ -1,0 +1,125 @@
+"""The threshold-nested skeleton and small-shell merge (core.nested_seams), the post-processing default."""
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+from core.mesh import shell_labels
+from core.nested_seams import nested_seams
+from core.postprocess import PostprocessParams, postprocess, postprocess_stages
+from core.skeleton import one_edge_thick, seam_eligible, skeletonize
+from tests.core.learning_meshes import uv_cube
+from tests.core.test_cut import grid
+from tests.core.test_postprocess import noisy_probabilities
+from tests.core.test_skeleton import _band, _check_skeleton
+
+THRESHOLDS = np.round(np.arange(0.95, 0.0, -0.05), 2)
+
+
+def _field(mesh, seed):
+    """A smooth-ish random probability field (blobs and bands of candidates, not just noise)."""
+    rng = np.random.default_rng(seed)
+    c = rng.random((3, 2))
+    xy = mesh.vertices[:, :2]
+    field = sum(np.exp(-((xy - ci) ** 2).sum(1) / 0.05) for ci in c)
+    p = np.clip(0.5 * (field[mesh.edges[:, 0]] + field[mesh.edges[:, 1]]) + 0.2 * rng.random(mesh.n_edges), 0, 1)
+    return p * seam_eligible(mesh)
+
+
+def _sweep(mesh, p, distance, min_faces):
+    """Seams at every threshold of THRESHOLDS, highest first."""
+    return [nested_seams(mesh, p, (p >= t) & seam_eligible(mesh), distance, min_faces) for t in THRESHOLDS]
+
+
+def test_thick_band_keeps_its_highest_row():
+    g, cand, p = _band(12, 3)
+    seams = nested_seams(g, p, cand, distance=2)
+    _check_skeleton(g, cand, seams, 2)
+    rows = g.vertices[:, 1] * 12
+    assert (np.abs(rows[g.edges[seams]] - 6).max(1) < 1e-9).all()
+    # The middle row arrives first and is kept whole but for at most `distance` edges at one end.
+    assert 9 <= seams.sum() <= 12
+
+
+def test_distance_zero_keeps_every_candidate_vertex():
+    g, cand, p = _band(8, 3)
+    seams = nested_seams(g, p, cand, distance=0)
+    assert set(np.unique(g.edges[seams]).tolist()) == set(np.unique(g.edges[cand]).tolist())
+    assert one_edge_thick(g, seams)
+
+
+def test_loops_survive():
+    cube = uv_cube(4)
+    cand = cube.uv_seams.copy()
+    assert np.array_equal(nested_seams(cube, cand * 0.9, cand, distance=3), cand)
+
+
+def test_small_shell_is_never_cut_off():
+    cube = uv_cube(4)
+    # The cube's seams plus a ring around one quad (2 faces): the ring is not kept with min_shell_faces 3.
+    cand = cube.uv_seams.copy()
+    quad = cube.topology.face_edges[[0, 1]].reshape(-1)
+    ring = np.setdiff1d(quad, np.intersect1d(cube.topology.face_edges[0], cube.topology.face_edges[1]))
+    cand[ring] = True
+    cand &= seam_eligible(cube)
+    p = np.where(cube.uv_seams, 0.9, 0.6) * cand
+    kept = nested_seams(cube, p, cand, distance=3, min_shell_faces=3)
+    n, lab = shell_labels(cube, kept)
+    assert n == shell_labels(cube, cube.uv_seams)[0] and np.bincount(lab).min() >= 3
+    assert shell_labels(cube, nested_seams(cube, p, cand, distance=3))[0] == n + 1
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), distance=st.integers(0, 4), min_faces=st.sampled_from([0, 4, 12]),
+       on_cube=st.booleans())
+def test_property_nested_in_the_threshold(seed, distance, min_faces, on_cube):
+    """Raising the threshold never adds a seam; every threshold's seams are one edge thick, candidates, keep
+    every shell at or above the minimum size, and (without the size rule) are a skeleton of the candidates."""
+    mesh = uv_cube(4) if on_cube else grid(7)
+    p = _field(mesh, seed)
+    if seed % 2:
+        p = np.round(p, 1)  # ties
+    sweep = _sweep(mesh, p, distance, min_faces)
+    for higher, lower in zip(sweep, sweep[1:]):
+        assert not (higher & ~lower).any()
+    for t, seams in zip(THRESHOLDS, sweep):
+        cand = (p >= t) & seam_eligible(mesh)
+        if min_faces == 0:
+            _check_skeleton(mesh, cand, seams, distance)
+        else:
+            assert one_edge_thick(mesh, seams) and not (seams & ~cand).any()
+            n, lab = shell_labels(mesh, seams)
+            assert n == 1 or np.bincount(lab).min() >= min_faces
+
+
+def test_postprocess_is_nested_and_the_paper_mode_is_not_always(mh_body):
+    """On the MakeHuman body (26.8k faces) with thick, gappy probabilities: the default post-processing before
+    DST is nested over 19 thresholds; the paper's per-threshold thinning and merge is kept as an option and shows
+    why the default exists (it adds seams when the threshold rises)."""
+    p = noisy_probabilities(mh_body, mh_body.uv_seams, seed=3)
+    nested = [postprocess(mh_body, p, PostprocessParams(threshold=t, dst=False)) for t in THRESHOLDS[2:-4]]
+    for higher, lower in zip(nested, nested[1:]):
+        assert not (higher & ~lower).any()
+    for seams in nested:
+        assert one_edge_thick(mh_body, seams)
+        n, lab = shell_labels(mh_body, seams)
+        assert np.bincount(lab).min() >= 25
+    paper = [postprocess(mh_body, p, PostprocessParams(threshold=t, dst=False, nested=False))
+             for t in (0.4, 0.5, 0.6)]
+    assert any((h & ~lo).any() for h, lo in zip(paper[1:], paper))
+
+
+def test_stages_in_both_modes():
+    cube = uv_cube(6)
+    p = noisy_probabilities(cube, cube.uv_seams, seed=1)
+    params = PostprocessParams(threshold=0.5, skeleton_distance=3, min_shell_faces=10)
+    nested = postprocess_stages(cube, p, params)
+    assert np.array_equal(nested["skeleton"], nested_seams(cube, p, nested["threshold"], 3))
+    assert np.array_equal(nested["merge"], postprocess(cube, p, PostprocessParams(
+        threshold=0.5, skeleton_distance=3, min_shell_faces=10, dst=False)))
+    paper = postprocess_stages(cube, p, PostprocessParams(threshold=0.5, skeleton_distance=3, min_shell_faces=10,
+                                                          nested=False))
+    assert np.array_equal(paper["skeleton"], skeletonize(cube, paper["threshold"], p, 3))
+    assert not (paper["merge"] & ~paper["skeleton"]).any()
+    for stages in (nested, paper):
+        assert not (stages["merge"] & ~stages["threshold"]).any()
+        assert one_edge_thick(cube, stages["merge"])
