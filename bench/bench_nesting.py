@@ -31,9 +31,8 @@ from core.decimate import decimate  # noqa: E402
 from core.io import load_mesh  # noqa: E402
 from core.mesh import shell_labels  # noqa: E402
 from core.metrics import tolerant_f1  # noqa: E402
-from core.postprocess import PostprocessParams, pre_dst_seams  # noqa: E402
+from core.postprocess import PostprocessParams, dst_seams, pre_dst_seams  # noqa: E402
 from core.skeleton import one_edge_thick  # noqa: E402
-from core.steiner import distortion_steiner_tree  # noqa: E402
 from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
 from bench_unwrap import DATA, midpoint_subdivide, noisy_probabilities, table  # noqa: E402
 from tables import machine_line, write_table  # noqa: E402
@@ -62,7 +61,7 @@ def one_case(mesh, p, nested: bool, runs: int) -> dict:
         pre = pre_dst_seams(mesh, p, params)
         times.append(time.perf_counter() - t)
     n, lab = shell_labels(mesh, pre)
-    dst = distortion_steiner_tree(mesh, pre, min_weight=params.dst_min_weight)
+    dst = dst_seams(mesh, pre, params)
     before = unwrap(mesh, pre, UnwrapOptions(quality="final")).report
     after = unwrap(mesh, dst, UnwrapOptions(quality="final")).report
     bad, worst = nesting_violations(mesh, p, nested)

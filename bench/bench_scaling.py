@@ -31,11 +31,10 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_unwrap import noisy_probabilities, table  # noqa: E402
 from core.io import load_mesh  # noqa: E402
-from core.postprocess import PostprocessParams, merge_small_shells  # noqa: E402
+from core.postprocess import PostprocessParams, dst_seams, merge_small_shells  # noqa: E402
 from core.nested_seams import nested_seams  # noqa: E402
 from core.skeleton import seam_eligible, skeletonize  # noqa: E402
 from core.sparse_solve import PARDISO_MIN_UNKNOWNS, backend_for  # noqa: E402
-from core.steiner import distortion_steiner_tree  # noqa: E402
 from core.mesh import Mesh  # noqa: E402
 from core.unwrap import SLIM_WORK, UnwrapOptions, unwrap  # noqa: E402
 from tables import machine_line, write_table  # noqa: E402
@@ -105,7 +104,7 @@ def run_stages(mesh, p, params, measure):
     else:
         skel = measure("skeleton", lambda: skeletonize(mesh, cand, p, params.skeleton_distance))
         merged = measure("merge", lambda: merge_small_shells(mesh, skel, params.min_shell_faces))
-    seams = measure("dst", lambda: distortion_steiner_tree(mesh, merged))
+    seams = measure("dst", lambda: dst_seams(mesh, merged, params))
     result = measure("unwrap", lambda: unwrap(mesh, seams, UnwrapOptions(quality="final")))
     return result
 

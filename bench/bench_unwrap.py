@@ -28,9 +28,8 @@ sys.path.insert(0, str(ROOT))
 from core.distortion import distortion_report  # noqa: E402
 from core.io import load_mesh  # noqa: E402
 from core.mesh import Mesh, shell_labels, vertex_graph  # noqa: E402
-from core.postprocess import PostprocessParams, postprocess_stages, pre_dst_seams  # noqa: E402
+from core.postprocess import PostprocessParams, dst_seams, postprocess_stages, pre_dst_seams  # noqa: E402
 from core.skeleton import seam_eligible  # noqa: E402
-from core.steiner import distortion_steiner_tree  # noqa: E402
 from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
 from core.checkpoint import load_model  # noqa: E402
 from core.decimate import decimate  # noqa: E402
@@ -159,7 +158,7 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams, mod
     # Stage timings against the targets.
     t_pp, _ = median_s(lambda: pre_dst_seams(mesh, p, params), runs, "threshold_skeleton_merge")
     timing["threshold_skeleton_merge"] = t_pp
-    t_dst, _ = median_s(lambda: distortion_steiner_tree(mesh, stages["merge"]), runs, "dst")
+    t_dst, _ = median_s(lambda: dst_seams(mesh, stages["merge"], params), runs, "dst")
     timing["dst"] = t_dst
     # LSCM preview and SLIM + pack: unwrap's own stage timers, medians over the runs above and these.
     lscm_t, slimpack_t = [], []

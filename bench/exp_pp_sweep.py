@@ -37,6 +37,26 @@ def sweep(pairs_, probs, thresholds=(0.3, 0.5, 0.7), distances=(2, 3, 4)) -> tup
     return rows, data
 
 
+def _chosen(data: dict, art: dict) -> str:
+    best = best_params({**data, "artist": art})
+    return ("none qualifies" if best is None else
+            f"threshold {best.threshold}, skeleton distance {best.skeleton_distance} (lowest validation area "
+            "distortion among the settings with shells within 20 % of the artist's and none below the minimum)")
+
+
+def best_params(data: dict) -> PostprocessParams | None:
+    """The swept parameters with the lowest validation area distortion among those whose shell count is within
+    20 % of the artist's and that leave no shell below the minimum (None when none qualifies)."""
+    art = data["artist"]
+    ok = {k: f for k, f in data.items() if "/" in k and f["small_shells"] == 0
+          and abs(f["shells"] - art["shells"]) <= 0.2 * art["shells"]}
+    if not ok:
+        return None
+    key = min(ok, key=lambda k: ok[k]["area_distortion"])
+    t, d = key.split("/")
+    return PostprocessParams(threshold=float(t), skeleton_distance=int(d))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default=str(MH10000_DIR))
@@ -55,8 +75,10 @@ def main() -> None:
                       f"Model: bench/data/exp_models/{args.model}; the {len(val)} MH10000 validation bodies; other "
                       "parameters at their defaults (min shell 25 faces, DST on); unwrap quality 'final'. Means "
                       "over the bodies (min shell: smallest; shells < 25: total).", "",
-                      md_table(HEADER, rows), "", f"Whole run: {wall:.0f} s.", ""])
-    data.update({"artist": art, "machine": machine_note(), "wall_seconds": wall})
+                      md_table(HEADER, rows), "",
+                      f"Chosen for the test bodies (bench/exp_table1.py): {_chosen(data, art)}.", "",
+                      f"Whole run: {wall:.0f} s.", ""])
+    data.update({"artist": art, "machine": machine_note(), "wall_seconds": wall, "model": args.model})
     write_result("exp_pp_sweep", text, data)
 
 

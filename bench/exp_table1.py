@@ -16,16 +16,19 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import torch
 
+import exp_pp_sweep
 from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, artist_figures, beats_paper, best_f1_threshold,
                         bpp_app, cached_model,
                         config_for, detection, load_mh10000, machine_note, md_table, num, pct, probabilities,
                         write_result)
 
 from core.postprocess import PostprocessParams
+from tables import RESULTS
 
 ALL_ARCHS = ("fast", "sage-mean", "gcn", "sage-gcn", "gin", "sage-pool", "gat", "sage-lstm")
 SLOW_ARCHS = ("gat", "sage-lstm")
@@ -40,8 +43,10 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
                slow_train: int = 15, n_train: int | None = None, params: PostprocessParams = PostprocessParams(),
                models_dir=MODELS_DIR, model_prefix: str = "table1",
                max_epochs: int = 1000, retrain: bool = False, eval_only: bool = False,
-               log=print) -> tuple[list[list], dict]:
-    """Rows of Table 1 (``HEADER`` columns, artist row last) and the raw figures per row."""
+               val_params: dict | None = None, log=print) -> tuple[list[list], dict]:
+    """Rows of Table 1 (``HEADER`` columns, artist row last) and the raw figures per row. ``val_params`` maps a
+    model name (``PREFIX_ARCH``) to post-processing parameters chosen on the validation bodies
+    (``exp_pp_sweep.best_params``); those rows also get their test figures with them (``app_val_params``)."""
     train_all, val, test = splits["train"], splits["val"], splits["test"]
     rows, data = [], {"rows": {}, "params": params.to_dict()}
     for arch in archs:
@@ -64,6 +69,10 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
                               "detection_at_val_threshold": det_thr,
                               "beats_paper_at_val_threshold": beats_paper(det_thr),
                               "eval_seconds": time.perf_counter() - t}
+        chosen = (val_params or {}).get(f"{model_prefix}_{arch}")
+        if chosen is not None:
+            _, app_val, _ = bpp_app(test, probs, chosen)
+            data["rows"][arch]["app_val_params"] = {"params": chosen.to_dict(), **app_val}
         budget_text = "none" if b is None else f"{b:.0f}"
         rows.append([NAMES[arch], len(train_set), budget_text, f"{facts['epochs']} ({facts['best_epoch']})",
                      f"{facts['train_seconds']:.0f}", pct(det["fpr"], 3), pct(det["tpr"]), pct(det["accuracy"]),
@@ -106,7 +115,27 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
                    f"{app['small_shells']} ({'met' if small else 'missed'}); area distortion "
                    f"{app['area_distortion']:.3f} vs artist {art['area_distortion']:.3f} "
                    f"({'met' if dist else 'missed'}).")
+        if "app_val_params" in r:
+            v = r["app_val_params"]
+            within = abs(v["shells"] - art["shells"]) <= 0.2 * art["shells"]
+            out.append(f"- {NAMES[arch]} after post-processing with the parameters chosen on the validation bodies "
+                       f"(bench/results/exp_pp_sweep.md: threshold {v['params']['threshold']}, skeleton distance "
+                       f"{v['params']['skeleton_distance']}): shells {v['shells']:.1f} "
+                       f"({'within' if within else 'NOT within'} 20 %); shells below {params.min_shell_faces} faces: "
+                       f"{v['small_shells']}; area distortion {v['area_distortion']:.3f} vs artist "
+                       f"{art['area_distortion']:.3f} "
+                       f"({'met' if v['area_distortion'] <= art['area_distortion'] else 'missed'}).")
     return out
+
+
+def swept_params(results_dir=RESULTS) -> dict:
+    """``{model name: parameters}`` chosen on the validation bodies by bench/exp_pp_sweep.py, if it has run."""
+    path = results_dir / "exp_pp_sweep.json"
+    if not path.exists():
+        return {}
+    sweep = json.loads(path.read_text())
+    best = exp_pp_sweep.best_params(sweep)
+    return {} if best is None or "model" not in sweep else {sweep["model"]: best}
 
 
 def main() -> None:
@@ -130,7 +159,7 @@ def main() -> None:
     params = PostprocessParams()
     rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, args.train, params,
                             retrain=args.retrain, model_prefix=args.model_prefix,
-                            eval_only=args.eval_only)
+                            eval_only=args.eval_only, val_params=swept_params())
     test = splits["test"]
     n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))
     wall = time.perf_counter() - t0

@@ -50,6 +50,15 @@ class FlattenResult:
     seconds: dict
 
 
+SLIM_ITERATIONS = 30
+"""Default most SLIM iterations of a final unwrap."""
+
+SLIM_TOLERANCE = 5e-5
+"""Default SLIM stop: the symmetric Dirichlet energy fell by less than this (relative) in one iteration.
+(1e-3 stopped after about 9-12 iterations, far from converged: on the MH10000 test bodies the artist seams'
+area distortion goes 0.095 -> 0.085 with this setting, for 0.3 s more per 10k-face body.)"""
+
+
 def signed_areas(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """``(F,)`` signed UV areas (positive = counter-clockwise)."""
     p = uv[faces]
@@ -343,8 +352,8 @@ def carry_uv(old: CutMesh, new: CutMesh, uv: np.ndarray) -> np.ndarray:
     return out
 
 
-def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = 12,
-            slim_tolerance: float = 1e-3, slim_seconds: float | None = None, shells: np.ndarray | None = None,
+def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = SLIM_ITERATIONS,
+            slim_tolerance: float = SLIM_TOLERANCE, slim_seconds: float | None = None, shells: np.ndarray | None = None,
             keep: FlattenResult | None = None, slim_work: int | None = None) -> FlattenResult:
     """Flatten every shell of ``cut`` (or only ``shells``, the others keeping their map from ``keep``, a result
     over the same cut: see :func:`carry_uv`; used when a few shells were re-cut, so the rest is not solved again).
@@ -419,8 +428,8 @@ def slim_cap(slim_iterations: int, slim_work: int | None, n_faces: int) -> int:
     return int(min(slim_iterations, max(1, slim_work // n_faces)))
 
 
-def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = 12,
-           slim_tolerance: float = 1e-3, slim_seconds: float | None = None,
+def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = SLIM_ITERATIONS,
+           slim_tolerance: float = SLIM_TOLERANCE, slim_seconds: float | None = None,
            shells: np.ndarray | None = None, slim_work: int | None = None) -> FlattenResult:
     """SLIM refinement of a flip-free start (shells that need a disc or hold zero-area faces are kept).
     ``slim_seconds``: stop iterating once this much time has gone (None: no limit); ``shells``: refine only
@@ -462,9 +471,12 @@ def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tol
         far, more = extra
         far_faces = far[cut.shell_of_face[fids]]
         if own and far_faces.mean() >= 0.5:
-            out, k, _ = _slim_loop(out=out, verts=verts, step=lambda: step(held=~far), iterations=more,
-                                   tolerance=tolerance, energy=symmetric_dirichlet(cut, out, fids[far_faces]),
-                                   deadline=deadline, energy_of=lambda: step.energy(far))
+            # Each of these iterations still solves the whole system, so the size-aware budget of the whole
+            # system (``iterations``) applies, not that of the far shells alone.
+            out, k, _ = _slim_loop(out=out, verts=verts, step=lambda: step(held=~far),
+                                   iterations=min(more, iterations), tolerance=tolerance,
+                                   energy=symmetric_dirichlet(cut, out, fids[far_faces]), deadline=deadline,
+                                   energy_of=lambda: step.energy(far))
             done += k
         else:
             out, k = _slim(cut, out, np.flatnonzero(far), more, tolerance, degen, deadline)

@@ -32,6 +32,8 @@ class PostprocessParams:
         min_shell_faces: shells with fewer faces are merged into a neighbour (0 or 1 = keep all).
         dst: run the Distortion Steiner Tree.
         dst_min_weight: floor keeping the DST edge weight ``1 - |D_f1 - D_f2|`` positive.
+        dst_keep_seams: DST keeps the seams it is given and adds the tree's connecting edges (the interior seams
+            weigh almost nothing in the tree); False: the tree edges replace the interior seams, as in the paper.
         nested: skeleton and small-shell merge nested in the threshold (``core.nested_seams``: raising the
             threshold never adds a seam); False runs the paper's per-threshold thinning (``core.skeleton``)
             and then :func:`merge_small_shells`.
@@ -42,6 +44,7 @@ class PostprocessParams:
     min_shell_faces: int = 25
     dst: bool = True
     dst_min_weight: float = 0.01
+    dst_keep_seams: bool = True
     nested: bool = True
 
     def __post_init__(self):
@@ -154,7 +157,7 @@ def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = Po
     timings["merge"] = time.perf_counter() - t
     if params.dst:
         t = time.perf_counter()
-        out["dst"] = distortion_steiner_tree(mesh, out["merge"], min_weight=params.dst_min_weight)
+        out["dst"] = dst_seams(mesh, out["merge"], params)
         timings["dst"] = time.perf_counter() - t
     return out
 
@@ -174,4 +177,9 @@ def postprocess(mesh: Mesh, probabilities, params: PostprocessParams = Postproce
     seams = pre_dst_seams(mesh, probabilities, params)
     if not params.dst:
         return seams
-    return distortion_steiner_tree(mesh, seams, min_weight=params.dst_min_weight)
+    return dst_seams(mesh, seams, params)
+
+
+def dst_seams(mesh: Mesh, seams: np.ndarray, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
+    """The Distortion Steiner Tree step with ``params``' settings (the seams before DST in, the final seams out)."""
+    return distortion_steiner_tree(mesh, seams, min_weight=params.dst_min_weight, keep_seams=params.dst_keep_seams)

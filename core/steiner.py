@@ -119,13 +119,15 @@ def preview_face_ratio(mesh: Mesh, seams: np.ndarray, faces: np.ndarray | None =
 
 
 def distortion_steiner_tree(mesh: Mesh, seams: np.ndarray, face_ratio: np.ndarray | None = None,
-                            min_weight: float = 0.01) -> np.ndarray:
-    """Replace the interior (non-separating) seams of every shell by a distortion-weighted Steiner tree.
+                            min_weight: float = 0.01, keep_seams: bool = False) -> np.ndarray:
+    """Connect the interior (non-separating) seams of every shell by a distortion-weighted Steiner tree.
 
     Args:
         mesh: the mesh; seams: ``(E,)`` bool.
         face_ratio: ``(F,)`` D_f of the map cut along ``seams`` (default: computed here with a preview unwrap).
         min_weight: floor that keeps ``1 - |D_f1 - D_f2|`` positive.
+        keep_seams: the interior seams weigh almost nothing (1e-9) in the tree, so the tree keeps them and adds
+            the edges that connect them; False (the paper): the tree edges replace the interior seams.
 
     Returns the new seams ``(E,)`` bool.
     """
@@ -151,6 +153,8 @@ def distortion_steiner_tree(mesh: Mesh, seams: np.ndarray, face_ratio: np.ndarra
     re = np.flatnonzero(real)
     cef = ct.edge_faces[re]
     w = np.maximum(1.0 - np.abs(face_ratio[cef[:, 0]] - face_ratio[cef[:, 1]]), min_weight)
+    if keep_seams:
+        w[interior_seam[src[re]]] = VIRTUAL_WEIGHT
     # One virtual node per shell joined to its boundary vertices at (almost) no cost.
     bverts = unique(ct.edges[ct.edge_face_count == 1])
     virtual = n_c + cm.shell_of_vertex[bverts]

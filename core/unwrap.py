@@ -15,7 +15,7 @@ import numpy as np
 from .cut import cut_mesh, effective_seams, make_discs, relief_cuts
 from .distortion import FIGURES, distortion_report, seam_length
 from .errors import GraphSeamError, MeshError
-from .flatten import METHOD_NAMES, carry_uv, flatten, folded_shells, refine
+from .flatten import METHOD_NAMES, SLIM_ITERATIONS, SLIM_TOLERANCE, carry_uv, flatten, folded_shells, refine
 from .mesh import Mesh, check_edge_array
 from .pack import PackOptions, pack, shelf_pack
 from .versioned import from_versioned_dict, to_versioned_dict
@@ -26,7 +26,8 @@ REPORT_KEYS = ("shells", "flips", "seam_length", "area_distortion", "log_area_di
 
 
 SLIM_WORK = 2_500_000
-"""Default ``UnwrapOptions.slim_work``: SLIM face-iterations per solve (12 iterations up to ~210k faces)."""
+"""Default ``UnwrapOptions.slim_work``: SLIM face-iterations per solve (the full 30 iterations up to ~83k faces,
+2 at 1M)."""
 
 RELIEF_ROUNDS = 4
 """At most this many rounds of relief cuts for shells that flatten only with folded faces."""
@@ -49,7 +50,7 @@ class UnwrapOptions:
             stops.
         slim_work: size-aware SLIM budget in face-iterations (None: none): a solve over F faces runs at most
             ``max(1, slim_work // F)`` iterations (``core.flatten.slim_cap``). The default leaves every mesh up to
-            ``SLIM_WORK / slim_iterations`` (about 210k) faces its full ``slim_iterations``; a 1M-face mesh
+            ``SLIM_WORK / slim_iterations`` (about 83k) faces its full ``slim_iterations``; a 1M-face mesh
             gets 2.
         packer: ``"xatlas"`` (tight), ``"shelf"`` (fast, for live previews) or ``"auto"`` (shelf for
             ``preview``, xatlas for ``final``).
@@ -60,8 +61,8 @@ class UnwrapOptions:
     padding: int = 2
     resolution: int = 1024
     texel_density: str = "uniform"
-    slim_iterations: int = 12
-    slim_tolerance: float = 1e-3
+    slim_iterations: int = SLIM_ITERATIONS
+    slim_tolerance: float = SLIM_TOLERANCE
     rotate: bool = True
     packer: str = "auto"
     slim_seconds: float | None = None

@@ -133,7 +133,7 @@ def postprocess_in_two_steps(mesh: Mesh, probabilities: np.ndarray, settings: Se
     merged = np.asarray(core_postprocess.postprocess(mesh, probabilities, replace(params, dst=False)), dtype=bool)
     yield merged, not params.dst
     if params.dst:
-        final = core_postprocess.distortion_steiner_tree(mesh, merged, min_weight=params.dst_min_weight)
+        final = core_postprocess.dst_seams(mesh, merged, params)
         yield np.asarray(final, dtype=bool), True
 
 

@@ -22,6 +22,7 @@ import exp_common  # noqa: E402
 import exp_generalization  # noqa: E402
 import exp_robustness  # noqa: E402
 import exp_table1  # noqa: E402
+import exp_pp_sweep  # noqa: E402
 import exp_table2  # noqa: E402
 
 
@@ -104,3 +105,13 @@ def test_generalization_rows(tiny_model, cubes):
     # Tolerant F1 of the truth against itself is exactly 1.
     m = cubes[2][0]
     assert exp_generalization.tolerant_f1(m, m.uv_seams, m, m.uv_seams)["f1"] == 1.0
+
+
+def test_pp_sweep_choice_respects_shells_and_small_shells():
+    fig = lambda d, shells, small=0: {"area_distortion": d, "shells": shells, "min_shell": 30,  # noqa: E731
+                                      "small_shells": small, "flips": 0}
+    data = {"artist": fig(0.1, 10.0), "0.3/2": fig(0.05, 20.0), "0.5/2": fig(0.06, 9.0, small=1),
+            "0.5/3": fig(0.08, 9.0), "0.7/4": fig(0.09, 11.0)}
+    best = exp_pp_sweep.best_params(data)
+    assert (best.threshold, best.skeleton_distance) == (0.5, 3)
+    assert exp_pp_sweep.best_params({"artist": fig(0.1, 10.0), "0.3/2": fig(0.05, 20.0)}) is None

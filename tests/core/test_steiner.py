@@ -57,6 +57,22 @@ def test_dst_connects_a_dangling_seam_to_the_boundary_and_keeps_shells():
     assert border & set(G.nodes)
 
 
+def test_dst_keep_seams_only_adds_edges():
+    g = grid(8)
+    seams = np.zeros(g.n_edges, bool)
+    # A zig-zag slit: replaced, the tree may take a straighter path; kept, every slit edge stays a seam.
+    path = [3 * 9 + 3, 3 * 9 + 4, 4 * 9 + 4, 4 * 9 + 5, 5 * 9 + 5]
+    for a, b in zip(path, path[1:]):
+        seams[edge_ids(g, np.array([[a, b]]))[0]] = True
+    ratio = np.random.default_rng(0).random(g.n_faces) + 0.5
+    kept = distortion_steiner_tree(g, seams, face_ratio=ratio, keep_seams=True)
+    assert not (seams & ~kept).any() and kept.sum() > seams.sum()
+    assert shell_labels(g, kept)[0] == 1
+    G = nx.Graph()
+    G.add_edges_from(map(tuple, g.edges[kept].tolist()))
+    assert nx.is_forest(G)
+
+
 def test_dst_leaves_separating_seams_alone():
     g = grid(6)
     seams = np.zeros(g.n_edges, bool)
