@@ -81,7 +81,6 @@ class _Filtration:
     """The arriving-edge state of :func:`nested_seams` (one threshold sweep)."""
 
     def __init__(self, mesh: Mesh, distance: int, min_shell_faces: int):
-        self.mesh = mesh
         self.distance = int(distance)
         self.min_faces = int(min_shell_faces)
         topo = mesh.topology
@@ -94,7 +93,6 @@ class _Filtration:
         self.polygon_size = np.diff(pt.edge_ptr)
         on_border = np.zeros(mesh.n_vertices, dtype=bool)
         on_border[mesh.edges[~topo.interior].reshape(-1)] = True
-        self.on_border = on_border
         self.seams = np.zeros(mesh.n_edges, dtype=bool)
         self.label: dict[int, int] = {}          # 0 for kept vertices
         self.parent: dict[int, tuple[int, int]] = {}  # absorbed vertex -> (parent vertex, edge to it)
