@@ -33,6 +33,9 @@ Small shells: with ``min_shell_faces > 1``, a group of new seams that would cut 
 added (the shell stays part of its neighbour). This is the small-shell merge of the paper done as the seams
 arrive, which keeps it nested too; a closed loop of seams is tested with a face search bounded by
 ``min_shell_faces`` per side, and only when the new seams close a cycle with existing seams or the mesh boundary.
+A refused group leaves a gap: where it was a path to the kept set (rules 2 and 3), its far vertex becomes kept
+without seams, so distances are measured from it and the seams go on beyond the gap. So with the size rule, the
+distance and connectivity properties above hold except at these gaps.
 """
 
 from __future__ import annotations
@@ -104,6 +107,7 @@ class _Filtration:
         self.cut = _UnionFind(base=lambda v: -1 if v >= 0 and on_border[v] else v)
         self.filled: dict[int, int] = {}
         self.on_seam: set[int] = set()
+        self.blocked: set[int] = set()  # kept without seams: their path to the kept set was refused
 
     # -- paths and seams --------------------------------------------------------------------------------
     def path_to_kept(self, v: int) -> list[int]:
@@ -153,6 +157,7 @@ class _Filtration:
                 self.label[v] = 0
                 self.parent.pop(v, None)
                 self.on_seam.add(v)
+                self.blocked.discard(v)
         self.comp_anchor.pop(self.comp.find(int(edges[batch[0], 0])), None)
         return True
 
@@ -211,13 +216,25 @@ class _Filtration:
         """The seamless component ``members`` (holding ``u``) gives up its anchor and is labelled from edge ``e``
         to ``w``; vertices left beyond the skeleton distance get their paths to the kept set as seams."""
         for _ in range(len(members) + 1):
-            sources = [(0, v, -1, -1) for v in members if v in self.on_seam]
+            sources = [(0, v, -1, -1) for v in members if v in self.on_seam or v in self.blocked]
             if u not in self.on_seam:
                 sources.append((self.label[w] + 1, u, w, e))
             self.relabel(members, sources)
             far = max(members, key=lambda v: (self.label[v], -v))
-            if self.label[far] <= self.distance or not self.add_seams(self.path_to_kept(far)):
+            if self.label[far] <= self.distance:
                 return
+            self.restore(far)
+
+    def restore(self, v: int) -> bool:
+        """Make the path from ``v`` to the kept set seams. When the small-shell rule refuses it, ``v`` becomes a
+        kept vertex without seams instead (*blocked*): the refused path stays a gap, and later vertices measure
+        their distance from ``v``, so the seams go on beyond the gap."""
+        if self.add_seams(self.path_to_kept(v)):
+            return True
+        self.label[v] = 0
+        self.parent.pop(v, None)
+        self.blocked.add(v)
+        return False
 
     def members(self, v: int, skip: int) -> set[int]:
         """The vertices of ``v``'s component: a search over the candidate edges seen so far, except ``skip``."""
@@ -267,7 +284,7 @@ class _Filtration:
             comp.parent[w] = r
             self.comp_size[r] += 1
             if label[w] > self.distance:
-                self.add_seams(self.path_to_kept(w))
+                self.restore(w)
             return
         self.adj[a].append(e)
         self.adj[b].append(e)

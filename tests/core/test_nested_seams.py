@@ -123,3 +123,55 @@ def test_stages_in_both_modes():
     for stages in (nested, paper):
         assert not (stages["merge"] & ~stages["threshold"]).any()
         assert one_edge_thick(cube, stages["merge"])
+
+
+def _grid_path_probabilities(g, n, path):
+    """Probabilities on the edges of a vertex path ``[(x, y), ...]`` of ``grid(n)``, falling along the path."""
+    idx = {tuple(e): k for k, e in enumerate(g.edges.tolist())}
+    vid = [x * (n + 1) + y for x, y in path]
+    p = np.zeros(g.n_edges)
+    for k, (a, b) in enumerate(zip(vid, vid[1:])):
+        p[idx[(min(a, b), max(a, b))]] = 1.0 - k / (2 * len(vid))
+    return p
+
+
+def test_a_refused_small_shell_leaves_a_gap_not_a_lost_seam():
+    """A chain whose first path would cut a 2-face corner off against the border: only that corner's edges are
+    refused, the rest of the chain (in rows 1, 3, 5) still becomes seams (review finding: it used to lose the
+    whole chain, at quadratic cost)."""
+    n = 30
+    path = [(0, 1), (1, 1), (1, 0), (2, 1)]
+    x, y, dx = 2, 1, 1
+    for r in range(5):
+        while 1 <= x + dx <= n - 1:
+            x += dx
+            path.append((x, y))
+        if r < 4:
+            path += [(x, y + 1), (x, y + 2)]
+            y, dx = y + 2, -dx
+    g = grid(n)
+    p = _grid_path_probabilities(g, n, path)
+    cand = (p > 0) & seam_eligible(g)
+    seams = nested_seams(g, p, cand, distance=3, min_shell_faces=3)
+    assert seams.sum() >= 0.95 * cand.sum()  # the refused links are the few around small corners
+    assert np.bincount(shell_labels(g, seams)[1]).min() >= 3
+
+
+def test_a_refused_branch_does_not_stop_the_other_branches():
+    """A seamless blob joins a seam; one of its branches may not be connected (it would cut off a small shell), the
+    other must still be, so it stays within the skeleton distance (review finding)."""
+    n = 10
+    g = grid(n)
+    idx = {tuple(e): k for k, e in enumerate(g.edges.tolist())}
+    order = [((1, 4), (2, 4)), ((1, 4), (1, 3)), ((1, 3), (0, 3)), ((2, 4), (3, 4)),
+             ((0, 5), (1, 5)), ((1, 5), (2, 5)), ((2, 5), (3, 5)), ((3, 5), (4, 5)), ((4, 5), (5, 5)),
+             ((5, 5), (6, 5)), ((1, 4), (1, 5))]
+    p = np.zeros(g.n_edges)
+    for k, (a, b) in enumerate(order):
+        a, b = a[0] * (n + 1) + a[1], b[0] * (n + 1) + b[1]
+        p[idx[(min(a, b), max(a, b))]] = 1 - 0.01 * k
+    cand = (p > 0) & seam_eligible(g)
+    seams = nested_seams(g, p, cand, distance=2, min_shell_faces=5)
+    kept = set(np.unique(g.edges[seams]).tolist())
+    assert {2 * (n + 1) + 4, 3 * (n + 1) + 4} <= kept  # the (2,4)-(3,4) branch is connected
+    assert np.bincount(shell_labels(g, seams)[1]).min() >= 5
