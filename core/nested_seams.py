@@ -195,7 +195,6 @@ class _Filtration:
         heap = list(sources)
         heapq.heapify(heap)
         done = set()
-        edges = self.edges
         while heap:
             d, v, par, e = heapq.heappop(heap)
             if v in done:
@@ -208,7 +207,7 @@ class _Filtration:
                 self.label[v] = d
                 self.parent[v] = (par, e)
             for k in self.adj[v]:
-                x = int(edges[k, 0]) if int(edges[k, 1]) == v else int(edges[k, 1])
+                x = self.other_end(k, v)
                 if x in members and x not in done:
                     heapq.heappush(heap, (d + 1, x, v, k))
 
@@ -236,9 +235,13 @@ class _Filtration:
         self.blocked.add(v)
         return False
 
+    def other_end(self, k: int, v: int) -> int:
+        """The endpoint of edge ``k`` that is not ``v``."""
+        a, b = int(self.edges[k, 0]), int(self.edges[k, 1])
+        return a if b == v else b
+
     def members(self, v: int, skip: int) -> set[int]:
         """The vertices of ``v``'s component: a search over the candidate edges seen so far, except ``skip``."""
-        edges = self.edges
         out = {v}
         stack = [v]
         while stack:
@@ -246,7 +249,7 @@ class _Filtration:
             for k in self.adj[x]:
                 if k == skip:
                     continue
-                y = int(edges[k, 0]) if int(edges[k, 1]) == x else int(edges[k, 1])
+                y = self.other_end(k, x)
                 if y not in out:
                     out.add(y)
                     stack.append(y)

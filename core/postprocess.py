@@ -144,16 +144,13 @@ def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = Po
     out: dict[str, np.ndarray] = {}
     timings = {} if seconds is None else seconds
     t = time.perf_counter()
-    out["threshold"] = (p >= params.threshold) & seam_eligible(mesh)
+    out["threshold"] = threshold_seams(mesh, p, params.threshold)
     timings["threshold"] = time.perf_counter() - t
-    d, m = int(params.skeleton_distance), int(params.min_shell_faces)
     t = time.perf_counter()
-    out["skeleton"] = (nested_seams(mesh, p, out["threshold"], d) if params.nested
-                       else skeletonize(mesh, out["threshold"], p, d))
+    out["skeleton"] = _skeleton(mesh, p, out["threshold"], params)
     timings["skeleton"] = time.perf_counter() - t
     t = time.perf_counter()
-    out["merge"] = (nested_seams(mesh, p, out["threshold"], d, m) if params.nested
-                    else merge_small_shells(mesh, out["skeleton"], m, p))
+    out["merge"] = _merged(mesh, p, out["threshold"], params, out["skeleton"])
     timings["merge"] = time.perf_counter() - t
     if params.dst:
         t = time.perf_counter()
@@ -165,11 +162,25 @@ def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = Po
 def pre_dst_seams(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
     """The seams before DST (threshold, skeleton, small shells) without the intermediate stages."""
     p = check_probabilities(mesh, probabilities)
-    cand = (p >= params.threshold) & seam_eligible(mesh)
+    return _merged(mesh, p, threshold_seams(mesh, p, params.threshold), params)
+
+
+def _skeleton(mesh: Mesh, p: np.ndarray, candidates: np.ndarray, params: PostprocessParams) -> np.ndarray:
+    """The skeleton stage: the nested sweep without the small-shell rule, or the paper's thinning."""
+    d = int(params.skeleton_distance)
+    return nested_seams(mesh, p, candidates, d) if params.nested else skeletonize(mesh, candidates, p, d)
+
+
+def _merged(mesh: Mesh, p: np.ndarray, candidates: np.ndarray, params: PostprocessParams,
+            skeleton: np.ndarray | None = None) -> np.ndarray:
+    """The seams before DST: the nested sweep with the small-shell rule, or the paper's merge of its skeleton
+    (``skeleton`` when the caller already has it)."""
     d, m = int(params.skeleton_distance), int(params.min_shell_faces)
     if params.nested:
-        return nested_seams(mesh, p, cand, d, m)
-    return merge_small_shells(mesh, skeletonize(mesh, cand, p, d), m, p)
+        return nested_seams(mesh, p, candidates, d, m)
+    if skeleton is None:
+        skeleton = _skeleton(mesh, p, candidates, params)
+    return merge_small_shells(mesh, skeleton, m, p)
 
 
 def postprocess(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams()) -> np.ndarray:

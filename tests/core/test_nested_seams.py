@@ -1,4 +1,5 @@
-"""The threshold-nested skeleton and small-shell merge (core.nested_seams), the post-processing default."""
+"""The threshold-nested skeleton and small-shell merge (core.nested_seams), the post-processing default.
+(Tests that hold for both skeletons are parametrized in test_skeleton.py.)"""
 
 import numpy as np
 from hypothesis import given, settings, strategies as st
@@ -9,7 +10,7 @@ from core.postprocess import PostprocessParams, postprocess, postprocess_stages
 from core.skeleton import one_edge_thick, seam_eligible, skeletonize
 from tests.core.learning_meshes import uv_cube
 from tests.core.test_cut import grid
-from tests.core.test_postprocess import noisy_probabilities
+from tests.core.test_postprocess import noisy_probabilities, quad_ring
 from tests.core.test_skeleton import _band, _check_skeleton
 
 THRESHOLDS = np.round(np.arange(0.95, 0.0, -0.05), 2)
@@ -40,26 +41,11 @@ def test_thick_band_keeps_its_highest_row():
     assert 9 <= seams.sum() <= 12
 
 
-def test_distance_zero_keeps_every_candidate_vertex():
-    g, cand, p = _band(8, 3)
-    seams = nested_seams(g, p, cand, distance=0)
-    assert set(np.unique(g.edges[seams]).tolist()) == set(np.unique(g.edges[cand]).tolist())
-    assert one_edge_thick(g, seams)
-
-
-def test_loops_survive():
-    cube = uv_cube(4)
-    cand = cube.uv_seams.copy()
-    assert np.array_equal(nested_seams(cube, cand * 0.9, cand, distance=3), cand)
-
-
 def test_small_shell_is_never_cut_off():
     cube = uv_cube(4)
     # The cube's seams plus a ring around one quad (2 faces): the ring is not kept with min_shell_faces 3.
     cand = cube.uv_seams.copy()
-    quad = cube.topology.face_edges[[0, 1]].reshape(-1)
-    ring = np.setdiff1d(quad, np.intersect1d(cube.topology.face_edges[0], cube.topology.face_edges[1]))
-    cand[ring] = True
+    cand[quad_ring(cube)] = True
     cand &= seam_eligible(cube)
     p = np.where(cube.uv_seams, 0.9, 0.6) * cand
     kept = nested_seams(cube, p, cand, distance=3, min_shell_faces=3)

@@ -26,6 +26,12 @@ def noisy_probabilities(mesh, seams, seed=0, noise=0.25):
     return np.clip(p, 0, 1) * seam_eligible(mesh)
 
 
+def quad_ring(mesh):
+    """Edge ids around the quad of faces 0 and 1 (its 4 outer edges, not the diagonal)."""
+    fe = mesh.topology.face_edges
+    return np.setdiff1d(fe[[0, 1]].reshape(-1), np.intersect1d(fe[0], fe[1]))
+
+
 def test_params_round_trip_and_validation():
     p = PostprocessParams(threshold=0.3, skeleton_distance=2, min_shell_faces=5, dst=False)
     d = json.loads(json.dumps(p.to_dict()))
@@ -66,9 +72,7 @@ def test_merge_small_shells_merges_into_the_longest_neighbour():
     cube = uv_cube(3)
     # Seams: the cube's sides, plus a loop around one quad of side 0 (a 2-face shell).
     seams = cube.uv_seams.copy()
-    quad = cube.topology.face_edges[[0, 1]].reshape(-1)
-    ring = np.setdiff1d(quad, np.intersect1d(cube.topology.face_edges[0], cube.topology.face_edges[1]))
-    seams[ring] = True
+    seams[quad_ring(cube)] = True
     seams &= cube.topology.interior
     n0 = shell_labels(cube, seams)[0]
     merged = merge_small_shells(cube, seams, 3)

@@ -3,6 +3,9 @@ import scipy.sparse as sp
 from hypothesis import given, settings, strategies as st
 from scipy.sparse.csgraph import connected_components, dijkstra
 
+import pytest
+
+from core.nested_seams import nested_seams
 from core.skeleton import one_edge_thick, polygon_topology, seam_eligible, skeletonize, vertex_probabilities
 from tests.core.learning_meshes import uv_cube
 from tests.core.test_cut import grid
@@ -69,17 +72,24 @@ def test_thick_band_thins_to_its_middle_line():
     assert 8 <= seams.sum() <= 10
 
 
-def test_distance_zero_keeps_every_candidate_vertex():
+SKELETONS = {"paper": skeletonize,
+             "nested": lambda mesh, cand, p, distance: nested_seams(mesh, p, cand, distance)}
+"""Both skeletons (the paper's thinning and core.nested_seams) as ``f(mesh, candidates, probabilities, distance)``."""
+
+
+@pytest.mark.parametrize("skeleton", SKELETONS.values(), ids=SKELETONS)
+def test_distance_zero_keeps_every_candidate_vertex(skeleton):
     g, cand, p = _band(8, 3)
-    seams = skeletonize(g, cand, p, distance=0)
+    seams = skeleton(g, cand, p, 0)
     assert set(np.unique(g.edges[seams]).tolist()) == set(np.unique(g.edges[cand]).tolist())
     assert one_edge_thick(g, seams)
 
 
-def test_loops_survive_thinning():
+@pytest.mark.parametrize("skeleton", SKELETONS.values(), ids=SKELETONS)
+def test_loops_survive_thinning(skeleton):
     cube = uv_cube(4)
     cand = cube.uv_seams.copy()
-    seams = skeletonize(cube, cand, cand * 0.9, distance=3)
+    seams = skeleton(cube, cand, cand * 0.9, 3)
     # The cube's 12 sharp edges form loops around every side; thinning must keep them all.
     assert np.array_equal(seams, cand)
 
