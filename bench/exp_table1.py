@@ -120,7 +120,8 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
             within = abs(v["shells"] - art["shells"]) <= 0.2 * art["shells"]
             out.append(f"- {NAMES[arch]} after post-processing with the parameters chosen on the validation bodies "
                        f"(bench/results/exp_pp_sweep.md: threshold {v['params']['threshold']}, skeleton distance "
-                       f"{v['params']['skeleton_distance']}): shells {v['shells']:.1f} "
+                       f"{v['params']['skeleton_distance']}, DST "
+                       f"{'keeping' if v['params'].get('dst_keep_seams', True) else 'replacing'} seams): shells {v['shells']:.1f} "
                        f"({'within' if within else 'NOT within'} 20 %); shells below {params.min_shell_faces} faces: "
                        f"{v['small_shells']}; area distortion {v['area_distortion']:.3f} vs artist "
                        f"{art['area_distortion']:.3f} "

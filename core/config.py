@@ -119,13 +119,21 @@ class ModelConfig(_JsonMixin):
             raise ConfigError("dropout and attention_dropout must lie in [0, 1)")
 
 
+LR_SCHEDULES = ("constant", "cosine")
+SELECT_BY = ("val_loss", "val_f1")
+
+
 @dataclass(frozen=True)
 class TrainConfig(_JsonMixin):
     """How to train: the paper's settings by default (Adam, lr 5e-4, seam weight 100, patience 50).
 
     ``batch_meshes``: meshes whose graphs are joined into one optimizer step. ``max_seconds``: optional
     wall-clock budget (training stops after the epoch that crosses it). ``threshold``: probability above which
-    an edge counts as a seam for the validation metrics.
+    an edge counts as a seam for the validation metrics. ``lr_schedule``: ``constant`` (the paper's) or
+    ``cosine``: the learning rate falls from ``lr`` to 0 along a half cosine over the run, the run's progress being
+    the larger of epochs over ``max_epochs`` and elapsed time over ``max_seconds``. ``select_by``: which
+    validation figure picks the epoch whose weights are kept and counts for ``patience``: ``val_loss`` (the
+    paper's, lowest) or ``val_f1`` (highest F1 at ``threshold``: the figure detection is reported in).
     """
 
     features: FeatureConfig = field(default_factory=FeatureConfig)
@@ -139,6 +147,8 @@ class TrainConfig(_JsonMixin):
     max_seconds: float | None = None
     threshold: float = 0.5
     weight_decay: float = 0.0
+    lr_schedule: str = "constant"
+    select_by: str = "val_loss"
 
     def __post_init__(self):
         if isinstance(self.features, dict):
@@ -151,6 +161,10 @@ class TrainConfig(_JsonMixin):
             raise ConfigError(f"lr and seam_weight must be positive, got lr={self.lr} seam_weight={self.seam_weight}")
         if not 0.0 < self.threshold < 1.0:
             raise ConfigError(f"threshold must lie in (0, 1), got {self.threshold}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ConfigError(f"unknown lr_schedule {self.lr_schedule!r}; choose one of {', '.join(LR_SCHEDULES)}")
+        if self.select_by not in SELECT_BY:
+            raise ConfigError(f"unknown select_by {self.select_by!r}; choose one of {', '.join(SELECT_BY)}")
 
 
 def paper_default(arch: str) -> TrainConfig:

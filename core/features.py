@@ -22,6 +22,12 @@ Registered edge features (per edge, ``(E, d)``, independent of endpoint order):
   non-manifold edges).
 - ``length_ratio`` (1): edge length over the mesh's mean edge length.
 - ``boundary`` (1): 1 on boundary edges, else 0.
+- ``direction`` (6): the edge's unit direction ``d`` as the sign-free products ``(dx², dy², dz², √2 dx dy,
+  √2 dx dz, √2 dy dz)`` (the entries of ``d dᵀ``), so both endpoint orders give the same value. On a family that
+  shares one pose it tells an edge running along a seam line from one crossing it.
+- ``straightness`` (2): at each endpoint, how straight the edge's best continuation is: ``max -cos`` of the angle
+  to any other edge at that vertex (1: a collinear continuation exists, -1: none), sorted low then high. Seam
+  chains are smooth polylines; the edges beside them meet them at an angle.
 """
 
 from __future__ import annotations
@@ -164,6 +170,44 @@ def length_ratio(mesh: Mesh) -> np.ndarray:
 @register_edge_feature("boundary", 1)
 def boundary_flag(mesh: Mesh) -> np.ndarray:
     return mesh.topology.boundary.astype(np.float64)[:, None]
+
+
+@register_edge_feature("direction", 6)
+def direction_products(mesh: Mesh) -> np.ndarray:
+    d = mesh.vertices[mesh.edges[:, 1]] - mesh.vertices[mesh.edges[:, 0]]
+    d = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    r2 = np.sqrt(2.0)
+    return np.stack([d[:, 0] ** 2, d[:, 1] ** 2, d[:, 2] ** 2,
+                     r2 * d[:, 0] * d[:, 1], r2 * d[:, 0] * d[:, 2], r2 * d[:, 1] * d[:, 2]], axis=1)
+
+
+@register_edge_feature("straightness", 2)
+def straightness(mesh: Mesh) -> np.ndarray:
+    e = mesh.edges
+    d = mesh.vertices[e[:, 1]] - mesh.vertices[e[:, 0]]
+    d = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    # Half-edges leaving each vertex: (vertex, edge id, unit direction away from the vertex).
+    vert = np.concatenate([e[:, 0], e[:, 1]])
+    eid = np.concatenate([np.arange(len(e)), np.arange(len(e))])
+    out_dir = np.concatenate([d, -d])
+    order = np.argsort(vert, kind="stable")
+    vert, eid, out_dir = vert[order], eid[order], out_dir[order]
+    starts = np.searchsorted(vert, np.arange(mesh.n_vertices))
+    ends = np.searchsorted(vert, np.arange(mesh.n_vertices), side="right")
+    # Every ordered pair of half-edges at the same vertex (valences are small: about 6x the half-edges).
+    rep = (ends - starts)[vert]
+    owner = np.repeat(np.arange(len(vert)), rep)
+    partner = np.repeat(starts[vert], rep) + np.arange(rep.sum()) - np.repeat(np.cumsum(rep) - rep, rep)
+    keep = owner != partner
+    owner, partner = owner[keep], partner[keep]
+    straight = -np.einsum("ij,ij->i", out_dir[owner], out_dir[partner])
+    best = np.full(len(vert), -1.0)
+    np.maximum.at(best, owner, straight)
+    per_end = np.full((len(e), 2), -1.0)
+    first = order < len(e)  # half-edge came from endpoint 0
+    per_end[eid[first], 0] = best[first]
+    per_end[eid[~first], 1] = best[~first]
+    return np.sort(per_end, axis=1)
 
 
 # ---------------------------------------------------------------------------------------------------- assembling

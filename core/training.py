@@ -6,10 +6,14 @@ the network sees both orders of many edges; validation uses the order prediction
 Several meshes can share one optimizer step (``TrainConfig.batch_meshes``): their graphs are joined as disjoint
 components of one graph.
 
-Model selection: after every epoch the validation loss (the same weighted cross-entropy) is computed; the weights of
-the epoch with the lowest one are kept and returned; training stops after ``patience`` epochs without improvement,
+Model selection: after every epoch the validation loss (the same weighted cross-entropy) and F1 are computed; the
+weights of the epoch with the lowest loss (``TrainConfig.select_by="val_loss"``, the paper's) or the highest F1
+(``"val_f1"``) are kept and returned; training stops after ``patience`` epochs without improvement,
 at ``max_epochs``, at the ``max_seconds`` budget, or when cancelled. Without validation meshes the training loss
 selects instead.
+
+Learning rate: constant (the paper's) or a half cosine over the run (``TrainConfig.lr_schedule="cosine"``), set
+before every step.
 
 Cancelling: ``cancel`` (a :class:`~core.progress.CancelToken`) is checked between epochs (and between batches);
 ``train`` then *returns* normally with ``result.cancelled = True`` and the best model so far (the initial weights,
@@ -19,6 +23,7 @@ Cancelling: ``cancel`` (a :class:`~core.progress.CancelToken`) is checked betwee
 from __future__ import annotations
 
 import copy
+import math
 import random
 import time
 from dataclasses import dataclass, field
@@ -132,6 +137,19 @@ def evaluate_graphs(network, graphs: list[_Graph], weight: torch.Tensor, thresho
             "val_f1": r["f1"], "val_precision": r["precision"]}
 
 
+def _cosine_factor(config: TrainConfig, epochs_done: float, seconds: float) -> float:
+    """Half-cosine learning-rate factor in [0, 1] at the run's progress (epochs or budget, whichever is further)."""
+    progress = epochs_done / config.max_epochs
+    if config.max_seconds is not None and config.max_seconds > 0:
+        progress = max(progress, seconds / config.max_seconds)
+    return 0.5 * (1.0 + math.cos(math.pi * min(progress, 1.0)))
+
+
+def _set_lr(optimizer: torch.optim.Optimizer, lr: float) -> None:
+    for group in optimizer.param_groups:
+        group["lr"] = lr
+
+
 def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: ProgressCallback | None = None,
           cancel: CancelToken | None = None) -> TrainResult:
     """Train a seam model on ``train_set``, selecting by ``val_set`` (both sequences of ``(Mesh, (E,) bool)``).
@@ -172,6 +190,9 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
             if cancel is not None and cancel.cancelled:
                 interrupted = True
                 break
+            if config.lr_schedule == "cosine":
+                _set_lr(optimizer, config.lr * _cosine_factor(config, epoch + b / len(order),
+                                                              time.perf_counter() - start))
             x, edge_index, y = _join([train_graphs[i] for i in order[b:b + config.batch_meshes]])
             logits = network(x, edge_index)
             ls, ws = _weighted_loss_sums(logits, y, weight)
@@ -186,7 +207,7 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
         entry = {"epoch": epoch, "loss": loss_sum / max(weight_sum, 1e-12)}
         if val_graphs:
             entry.update(evaluate_graphs(network, val_graphs, weight, config.threshold))
-            score = entry["val_loss"]
+            score = entry["val_loss"] if config.select_by == "val_loss" else -entry["val_f1"]
         else:
             score = entry["loss"]
         entry["seconds"] = time.perf_counter() - start

@@ -8,7 +8,7 @@ from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..config import ARCHITECTURES, DUAL_KINDS, ConfigError, TrainConfig, fast_default, paper_default
+from ..config import ARCHITECTURES, DUAL_KINDS, LR_SCHEDULES, SELECT_BY, ConfigError, TrainConfig, fast_default, paper_default
 from ..errors import GraphSeamError
 from .learning_data import load_labelled, short_name, split_holdout
 from .progressbar import ProgressBar
@@ -25,6 +25,10 @@ def register(sub) -> None:
     p.add_argument("--patience", type=int, help="early-stopping patience in epochs (default 50)")
     p.add_argument("--lr", type=float, help="Adam learning rate")
     p.add_argument("--seam-weight", type=float, help="cross-entropy weight of the seam class")
+    p.add_argument("--lr-schedule", choices=LR_SCHEDULES,
+                   help="learning rate over the run: constant (default) or a half cosine down to 0")
+    p.add_argument("--select-by", choices=SELECT_BY,
+                   help="validation figure that picks the kept epoch: val_loss (default, lowest) or val_f1 (highest)")
     p.add_argument("--dual", choices=DUAL_KINDS, help="dual graph (default line)")
     p.add_argument("--hidden", type=int, help="hidden width")
     p.add_argument("--layers", type=int, help="graph convolution layers")
@@ -55,7 +59,9 @@ def build_config(args) -> TrainConfig:
                      if v is not None}
     changes = {k: v for k, v in (("max_epochs", args.epochs), ("patience", args.patience), ("lr", args.lr),
                                  ("seam_weight", args.seam_weight), ("batch_meshes", args.batch),
-                                 ("max_seconds", args.max_seconds), ("seed", args.seed)) if v is not None}
+                                 ("max_seconds", args.max_seconds), ("seed", args.seed),
+                                 ("lr_schedule", args.lr_schedule), ("select_by", args.select_by))
+               if v is not None}
     if model_changes:
         changes["model"] = replace(config.model, **model_changes)
     return replace(config, **changes) if changes else config

@@ -115,3 +115,8 @@ def test_pp_sweep_choice_respects_shells_and_small_shells():
     best = exp_pp_sweep.best_params(data)
     assert (best.threshold, best.skeleton_distance) == (0.5, 3)
     assert exp_pp_sweep.best_params({"artist": fig(0.1, 10.0), "0.3/2": fig(0.05, 20.0)}) is None
+    # The DST mode is part of the choice; keys without one (older sweeps) mean the default, keep.
+    best = exp_pp_sweep.best_params({"artist": fig(0.1, 10.0), "0.5/3/keep": fig(0.08, 9.0),
+                                     "0.5/3/replace": fig(0.07, 9.0), "0.3/2/replace": fig(0.05, 9.0, small=2)})
+    assert (best.threshold, best.skeleton_distance, best.dst_keep_seams) == (0.5, 3, False)
+    assert exp_pp_sweep.best_params(data).dst_keep_seams is True

@@ -111,3 +111,7 @@ def test_flags_build_the_train_config():
     c = build_config(args)
     assert (c.max_epochs, c.patience, c.lr, c.seam_weight, c.seed) == (9, 3, 0.1, 20.0, 5)
     assert c.model.arch == "gin" and c.model.dual == "augmented" and c.model.hidden == 64
+    assert (c.lr_schedule, c.select_by) == ("constant", "val_loss")
+    args = parser.parse_args(["train", "x.obj", "--lr-schedule", "cosine", "--select-by", "val_f1", "--out", "m"])
+    c = build_config(args)
+    assert (c.lr_schedule, c.select_by) == ("cosine", "val_f1")

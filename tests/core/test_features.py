@@ -3,9 +3,10 @@ import pytest
 
 from core.config import FeatureConfig
 from core.errors import GraphSeamError
-from core.features import (EDGE_FEATURES, VERTEX_FEATURES, angle_defect, edge_feature_matrix, edge_features,
-                           feature_dim, node_features, normalized_positions, register_edge_feature,
-                           scaled_gaussian_curvature, signed_dihedral, vertex_feature_matrix, vertex_normals)
+from core.features import (EDGE_FEATURES, VERTEX_FEATURES, angle_defect, direction_products, edge_feature_matrix,
+                           edge_features, feature_dim, node_features, normalized_positions, register_edge_feature,
+                           scaled_gaussian_curvature, signed_dihedral, straightness, vertex_feature_matrix,
+                           vertex_normals)
 from core.mesh import Mesh
 from tests.core.learning_meshes import uv_cube
 
@@ -119,3 +120,44 @@ def test_fourier_features_are_bounded_and_match_positions():
     p = normalized_positions(m)
     assert f.shape == (m.n_vertices, 36) and np.abs(f).max() <= 1.0
     assert np.allclose(f[:, 0], np.sin(np.pi * p[:, 0]), atol=1e-6)
+
+
+def test_direction_products_are_the_outer_product_of_the_unit_direction():
+    m = uv_cube(3, noise=0.05, seed=4)
+    d = m.vertices[m.edges[:, 1]] - m.vertices[m.edges[:, 0]]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    x = direction_products(m)
+    # Squared entries sum to 1 on the diagonal, and the off-diagonal entries carry the sqrt(2) that makes the
+    # feature's Euclidean norm that of d d^T (Frobenius norm 1).
+    assert np.allclose(x[:, :3].sum(axis=1), 1.0)
+    assert np.allclose(np.linalg.norm(x, axis=1), 1.0)
+    assert np.allclose(x[:, 3], np.sqrt(2) * d[:, 0] * d[:, 1])
+    # The same whichever way the edge runs.
+    flipped = Mesh(vertices=m.vertices, faces=m.faces[:, ::-1], name="flipped")
+    assert np.allclose(direction_products(flipped), x)
+
+
+def test_direction_products_of_axis_edges_on_a_flat_grid():
+    g = flat_grid(2)
+    x = direction_products(g)
+    d = g.vertices[g.edges[:, 1]] - g.vertices[g.edges[:, 0]]
+    along_x = np.isclose(d[:, 1], 0)
+    assert np.allclose(x[along_x], [1, 0, 0, 0, 0, 0])
+    diagonal = ~np.isclose(d[:, 0], 0) & ~np.isclose(d[:, 1], 0)
+    assert np.allclose(x[diagonal, :2], 0.5) and np.allclose(np.abs(x[diagonal, 3]), np.sqrt(2) / 2)
+
+
+def test_straightness_sees_collinear_continuations_on_a_grid():
+    g = flat_grid(3)
+    s = straightness(g)
+    assert s.shape == (g.n_edges, 2) and np.all(s[:, 0] <= s[:, 1])
+    assert np.all((s >= -1 - 1e-12) & (s <= 1 + 1e-12))
+    # An axis edge between interior-column vertices continues straight on through both ends.
+    v = g.vertices
+    e = g.edges
+    inner = lambda p: (p > 0.01) & (p < 0.99)  # noqa: E731
+    mid_row = np.isclose(v[e[:, 0], 1], v[e[:, 1], 1]) & inner(v[e[:, 0], 0]) & inner(v[e[:, 1], 0])
+    assert mid_row.any() and np.allclose(s[mid_row], 1.0)
+    # A lone triangle has no straight continuation: every other edge at a corner is 60 degrees away.
+    tri = Mesh(vertices=np.array([[0, 0, 0], [1, 0, 0], [0.5, np.sqrt(3) / 2, 0]]), faces=np.array([[0, 1, 2]]))
+    assert np.allclose(straightness(tri), -0.5)

@@ -123,3 +123,36 @@ def test_bad_training_data_is_named(cubes):
         train([(mesh, np.zeros_like(seams))], [], quick())
     with pytest.raises(GraphSeamError, match="no training meshes"):
         train([], [], quick())
+
+
+def test_cosine_schedule_falls_from_lr_to_zero_by_epochs_or_budget():
+    from core.training import _cosine_factor
+    cfg = quick(lr_schedule="cosine", max_epochs=10)
+    assert _cosine_factor(cfg, 0, 0.0) == pytest.approx(1.0)
+    assert _cosine_factor(cfg, 5, 0.0) == pytest.approx(0.5)
+    assert _cosine_factor(cfg, 10, 0.0) == pytest.approx(0.0)
+    timed = quick(lr_schedule="cosine", max_epochs=1000, max_seconds=100.0)
+    assert _cosine_factor(timed, 1, 50.0) == pytest.approx(0.5)  # the budget is further along than the epochs
+    assert _cosine_factor(timed, 1, 500.0) == pytest.approx(0.0)
+
+
+def test_cosine_run_sets_the_learning_rate_and_still_learns(cubes):
+    tr, va, te = cubes
+    result = train(tr, va, quick(lr_schedule="cosine", max_epochs=30))
+    r = rates(summed([confusion(s, predict(m, result.model) >= 0.5) for m, s in te]))
+    assert r["tpr"] == 1.0 and r["fpr"] == 0.0
+    assert result.model.metadata["train_config"]["lr_schedule"] == "cosine"
+
+
+def test_select_by_val_f1_keeps_the_epoch_with_the_best_f1(cubes):
+    tr, va, _ = cubes
+    result = train(tr, va, quick(select_by="val_f1", max_epochs=15, patience=15))
+    f1 = [h["val_f1"] for h in result.history]
+    assert result.best_epoch == int(np.argmax(f1))  # first of the ties, like argmin for the loss
+
+
+def test_unknown_schedule_or_selection_is_one_clear_error():
+    with pytest.raises(GraphSeamError, match="lr_schedule 'step'"):
+        quick(lr_schedule="step")
+    with pytest.raises(GraphSeamError, match="select_by 'accuracy'"):
+        quick(select_by="accuracy")
