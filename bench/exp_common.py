@@ -24,7 +24,7 @@ if str(ROOT) not in sys.path:
 import torch  # noqa: E402
 
 from core.checkpoint import load_model, save_model  # noqa: E402
-from core.config import TrainConfig, fast_default, paper_default  # noqa: E402
+from core.config import FeatureConfig, ModelConfig, TrainConfig, fast_default, paper_default  # noqa: E402
 from core.metrics import best_tpr_at_fpr, confusion, rates, roc_points, summed  # noqa: E402
 from core.postprocess import PostprocessParams, postprocess_stages  # noqa: E402
 from core.predict import predict  # noqa: E402
@@ -61,9 +61,21 @@ def load_mh10000(dataset_dir: str | Path = MH10000_DIR) -> dict[str, list]:
     return {s: pairs(load_split(dataset_dir, s)) for s in ("train", "val", "test")}
 
 
+def tuned_config(seam_weight: float = 10.0) -> TrainConfig:
+    """The long-run recipe (``--archs tuned``, docs/experiments.md): GraphSAGE-mean 3 x 64 on the fast default's
+    features plus the edge direction, Adam lr 5e-3 falling along a half cosine over the budget, the kept epoch
+    chosen by validation F1 (patience off: the schedule and the budget end the run)."""
+    return TrainConfig(
+        features=FeatureConfig(vertex=("position_fourier", "normal", "gaussian_curvature"),
+                               edge=("dihedral", "length_ratio", "direction")),
+        model=ModelConfig(arch="sage-mean", hidden=64, layers=3), lr=5e-3, seam_weight=seam_weight,
+        lr_schedule="cosine", select_by="val_f1", patience=1000)
+
+
 def config_for(arch: str, max_seconds: float | None, max_epochs: int = 1000, seed: int = 0) -> TrainConfig:
-    """The paper's settings for ``arch`` (or the fast default for ``"fast"``) with a wall-clock budget."""
-    base = fast_default() if arch == "fast" else paper_default(arch)
+    """The paper's settings for ``arch`` (the fast default for ``"fast"``, the long-run recipe for ``"tuned"``)
+    with a wall-clock budget."""
+    base = {"fast": fast_default, "tuned": tuned_config}.get(arch, lambda: paper_default(arch))()
     return replace(base, max_seconds=max_seconds, max_epochs=max_epochs, seed=seed)
 
 

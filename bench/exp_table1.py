@@ -33,7 +33,8 @@ from tables import RESULTS
 ALL_ARCHS = ("fast", "sage-mean", "gcn", "sage-gcn", "gin", "sage-pool", "gat", "sage-lstm")
 SLOW_ARCHS = ("gat", "sage-lstm")
 NAMES = {"gcn": "GCN", "gat": "GAT", "sage-mean": "GraphSAGE mean", "sage-pool": "GraphSAGE pool",
-         "sage-gcn": "GraphSAGE gcn", "sage-lstm": "GraphSAGE LSTM", "gin": "GIN", "fast": "fast default"}
+         "sage-gcn": "GraphSAGE gcn", "sage-lstm": "GraphSAGE LSTM", "gin": "GIN", "fast": "fast default",
+         "tuned": "tuned (long-run recipe)"}
 HEADER = ["model", "train meshes", "budget s", "epochs (best)", "train s", "FPR %", "TPR %", "Acc %", "F1 %",
           "TPR % @ FPR<=0.04%", "val thr", "FPR % @val thr", "TPR % @val thr", "Acc % @val thr", "dist BPP",
           "dist APP", "shells BPP", "shells APP", "min shell APP", "flips APP"]

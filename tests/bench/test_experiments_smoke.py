@@ -23,6 +23,7 @@ import exp_generalization  # noqa: E402
 import exp_robustness  # noqa: E402
 import exp_table1  # noqa: E402
 import exp_pp_sweep  # noqa: E402
+import exp_recipe  # noqa: E402
 import exp_table2  # noqa: E402
 
 
@@ -120,3 +121,18 @@ def test_pp_sweep_choice_respects_shells_and_small_shells():
                                      "0.5/3/replace": fig(0.07, 9.0), "0.3/2/replace": fig(0.05, 9.0, small=2)})
     assert (best.threshold, best.skeleton_distance, best.dst_keep_seams) == (0.5, 3, False)
     assert exp_pp_sweep.best_params(data).dst_keep_seams is True
+
+
+def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
+    v = exp_recipe.variants()
+    assert list(v) == ["base", "+direction", "+cosine", "tuned"]
+    assert v["tuned"] == exp_common.tuned_config()
+    assert "direction" not in v["base"].features.edge and "direction" in v["+direction"].features.edge
+    assert (v["+cosine"].lr_schedule, v["+cosine"].select_by) == ("cosine", "val_f1")
+    assert v["+direction"].model == v["base"].model == v["tuned"].model
+    splits = {"train": cubes[:2], "val": cubes[2:3], "test": cubes[3:]}
+    results = [exp_recipe.train_variant(n, splits, 2, None, max_epochs=1) for n in ("base", "tuned")]
+    rows = exp_recipe.rows_for(results)
+    assert [r[0] for r in rows] == ["base", "tuned"] and [r[1] for r in rows] == ["no", "yes"]
+    assert all(len(r) == len(exp_recipe.HEADER) for r in rows)
+    assert all(math.isfinite(x) for x in _finite_cells(rows))
