@@ -107,7 +107,35 @@ def cached_model(name: str, train_set, val_set, config: TrainConfig, retrain: bo
     return model, dict(facts, cached=False)
 
 
+class Ensemble:
+    """Several trained models whose seam probabilities are averaged (edge by edge). Only the experiment scripts
+    use it; ``features`` and ``metadata`` are the first member's, for the tables' "as trained" notes."""
+
+    def __init__(self, models: list):
+        if not models:
+            raise ValueError("an ensemble needs at least one model")
+        self.models = list(models)
+        self.features = self.models[0].features
+        self.metadata = self.models[0].metadata
+
+    def predict(self, mesh) -> np.ndarray:
+        return np.mean([predict(mesh, m) for m in self.models], axis=0).astype(np.float32)
+
+    def facts(self) -> dict:
+        """Training facts of the members side by side (epochs and kept epochs joined by '+', seconds summed)."""
+        fs = [m.metadata.get("exp_facts") or {"epochs": m.metadata.get("epochs_run", "?"),
+                                               "best_epoch": m.metadata.get("best_epoch", "?"),
+                                               "train_meshes": len(m.metadata.get("train_meshes", []))}
+              for m in self.models]
+        return {"epochs": "+".join(str(f.get("epochs", "?")) for f in fs),
+                "best_epoch": "+".join(str(f.get("best_epoch", "?")) for f in fs),
+                "train_seconds": sum(f.get("train_seconds", 0.0) for f in fs),
+                "train_meshes": fs[0].get("train_meshes", 0), "members": len(fs), "cached": True}
+
+
 def probabilities(model, test_set) -> list[np.ndarray]:
+    if isinstance(model, Ensemble):
+        return [model.predict(m) for m, _ in test_set]
     return [predict(m, model) for m, _ in test_set]
 
 

@@ -1,12 +1,13 @@
 """Which parts of the tuned recipe (``exp_common.tuned_config``) help: an ablation on MH10000 at one budget.
 
-Four variants of GraphSAGE-mean 3 x 64 on the fast default's features (Fourier position, normal, Gaussian curvature,
+Variants of GraphSAGE-mean 3 x 64 on the fast default's features (Fourier position, normal, Gaussian curvature,
 dihedral angle, edge length ratio), lr 5e-3, seam weight 10:
 
 - ``base``: the long run's recipe (constant learning rate, kept epoch by validation loss);
 - ``+direction``: the edge direction feature added;
 - ``+cosine``: a cosine learning-rate schedule over the budget and the kept epoch chosen by validation F1;
-- ``tuned``: both (``exp_common.tuned_config``).
+- ``tuned``: both (``exp_common.tuned_config``);
+- two variations of ``tuned``: seam weight 2 instead of 10, and dropout 0.2 before each convolution.
 
 Each trains on the first ``--train`` MH10000 training bodies for ``--budget`` wall-clock seconds (seed 0, 1 torch
 thread, two variants at a time, one per core), selects on the 3 validation bodies and is measured on the 3 test
@@ -31,7 +32,7 @@ from exp_common import (MH10000_DIR, detection, load_mh10000, machine_note, md_t
 
 from core.config import FeatureConfig
 
-HEADER = ["variant", "direction feature", "schedule / selection", "epochs (kept)", "train s", "val F1 %",
+HEADER = ["variant", "direction feature", "schedule / selection", "seam weight", "dropout", "epochs (kept)", "train s", "val F1 %",
           "FPR %", "TPR %", "Acc %", "F1 %"]
 BASE_EDGE = ("dihedral", "length_ratio")
 
@@ -45,6 +46,8 @@ def variants() -> dict:
         "+direction": replace(base, features=tuned.features),
         "+cosine": replace(tuned, features=base.features),
         "tuned": tuned,
+        "tuned, seam weight 2": replace(tuned, seam_weight=2.0),
+        "tuned, dropout 0.2": replace(tuned, model=replace(tuned.model, dropout=0.2)),
     }
 
 
@@ -69,7 +72,8 @@ def rows_for(results: list[dict]) -> list[list]:
     for r in results:
         c, f, d = r["config"], r["facts"], r["detection"]
         rows.append([r["name"], "yes" if "direction" in c["features"]["edge"] else "no",
-                     f"{c['lr_schedule']} / {c['select_by']}", f"{f['epochs']} ({f['best_epoch']})",
+                     f"{c['lr_schedule']} / {c['select_by']}", c["seam_weight"], c["model"]["dropout"],
+                     f"{f['epochs']} ({f['best_epoch']})",
                      f"{f['train_seconds']:.0f}", pct(r["val_f1"]), pct(d["fpr"], 3), pct(d["tpr"]),
                      pct(d["accuracy"]), pct(d["f1"])])
     return rows
@@ -92,7 +96,7 @@ def main() -> None:
     text = "\n".join([
         "# Ablation of the tuned training recipe on MH10000", "",
         f"Machine: {machine_note()} (per variant: 1 torch thread; {args.workers} variants at a time).", "",
-        f"Each variant: GraphSAGE-mean 3 x 64, lr 5e-3, seam weight 10, the fast default's features, trained on the "
+        f"Each variant: GraphSAGE-mean 3 x 64, lr 5e-3, the fast default's features, trained on the "
         f"first {args.train} MH10000 training bodies for {args.budget:.0f} s (seed 0), kept epoch chosen on the 3 "
         "validation bodies, measured on the 3 test bodies at threshold 0.5 (micro). REDUCED: the tuned long run "
         "trains on 93 bodies for an hour (docs/experiments.md).", "",

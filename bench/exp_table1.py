@@ -22,11 +22,12 @@ import time
 import torch
 
 import exp_pp_sweep
-from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, artist_figures, beats_paper, best_f1_threshold,
+from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, Ensemble, artist_figures, beats_paper, best_f1_threshold,
                         bpp_app, cached_model,
                         config_for, detection, load_mh10000, machine_note, md_table, num, pct, probabilities,
                         write_result)
 
+from core.checkpoint import load_model
 from core.postprocess import PostprocessParams
 from tables import RESULTS
 
@@ -34,7 +35,7 @@ ALL_ARCHS = ("fast", "sage-mean", "gcn", "sage-gcn", "gin", "sage-pool", "gat", 
 SLOW_ARCHS = ("gat", "sage-lstm")
 NAMES = {"gcn": "GCN", "gat": "GAT", "sage-mean": "GraphSAGE mean", "sage-pool": "GraphSAGE pool",
          "sage-gcn": "GraphSAGE gcn", "sage-lstm": "GraphSAGE LSTM", "gin": "GIN", "fast": "fast default",
-         "tuned": "tuned (long-run recipe)"}
+         "tuned": "tuned (long-run recipe)", "ensemble": "ensemble of long runs (mean probability)"}
 HEADER = ["model", "train meshes", "budget s", "epochs (best)", "train s", "FPR %", "TPR %", "Acc %", "F1 %",
           "TPR % @ FPR<=0.04%", "val thr", "FPR % @val thr", "TPR % @val thr", "Acc % @val thr", "dist BPP",
           "dist APP", "shells BPP", "shells APP", "min shell APP", "flips APP"]
@@ -44,19 +45,27 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
                slow_train: int = 15, n_train: int | None = None, params: PostprocessParams = PostprocessParams(),
                models_dir=MODELS_DIR, model_prefix: str = "table1",
                max_epochs: int = 1000, retrain: bool = False, eval_only: bool = False,
-               val_params: dict | None = None, log=print) -> tuple[list[list], dict]:
+               val_params: dict | None = None, ensemble: list | None = None,
+               log=print) -> tuple[list[list], dict]:
     """Rows of Table 1 (``HEADER`` columns, artist row last) and the raw figures per row. ``val_params`` maps a
     model name (``PREFIX_ARCH``) to post-processing parameters chosen on the validation bodies
-    (``exp_pp_sweep.best_params``); those rows also get their test figures with them (``app_val_params``)."""
+    (``exp_pp_sweep.best_params``); those rows also get their test figures with them (``app_val_params``).
+    ``ensemble``: trained models (``exp_common.Ensemble`` members) for an extra row, ``ensemble``, that averages
+    their probabilities; it is never trained here."""
     train_all, val, test = splits["train"], splits["val"], splits["test"]
     rows, data = [], {"rows": {}, "params": params.to_dict()}
-    for arch in archs:
+    for arch in tuple(archs) + (("ensemble",) if ensemble else ()):
         slow = arch in SLOW_ARCHS
         train_set = train_all[:slow_train] if slow else train_all[:n_train]
         b = slow_budget if slow else budget
-        config = config_for(arch, b, max_epochs=max_epochs)
-        model, facts = cached_model(f"{model_prefix}_{arch}", train_set, val, config, retrain=retrain,
-                                    models_dir=models_dir, any_config=eval_only)
+        if arch == "ensemble":
+            model = Ensemble(ensemble)
+            facts, b = model.facts(), None
+            train_set = train_all[:facts["train_meshes"]]
+        else:
+            config = config_for(arch, b, max_epochs=max_epochs)
+            model, facts = cached_model(f"{model_prefix}_{arch}", train_set, val, config, retrain=retrain,
+                                        models_dir=models_dir, any_config=eval_only)
         t = time.perf_counter()
         probs = probabilities(model, test)
         det = detection(test, probs)
@@ -153,6 +162,8 @@ def main() -> None:
                     help="use the cached models even where their training config differs from today's")
     ap.add_argument("--name", default="exp_table1", help="results file name (bench/results/NAME.md)")
     ap.add_argument("--model-prefix", default="table1", help="models are cached as bench/data/exp_models/PREFIX_ARCH")
+    ap.add_argument("--ensemble", help="comma-separated cached model names (bench/data/exp_models/NAME) for an extra "
+                                       "row averaging their probabilities")
     args = ap.parse_args()
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
@@ -161,7 +172,9 @@ def main() -> None:
     params = PostprocessParams()
     rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, args.train, params,
                             retrain=args.retrain, model_prefix=args.model_prefix,
-                            eval_only=args.eval_only, val_params=swept_params())
+                            eval_only=args.eval_only, val_params=swept_params(),
+                            ensemble=[load_model(MODELS_DIR / n) for n in args.ensemble.split(",")]
+                            if args.ensemble else None)
     test = splits["test"]
     n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))
     wall = time.perf_counter() - t0

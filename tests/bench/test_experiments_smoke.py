@@ -71,6 +71,20 @@ def test_table1_rows_and_columns(cubes):
     assert len(lines) == 4 and ("MISSED" in lines[0] or "MET" in lines[0])
 
 
+def test_ensemble_row_averages_its_members(cubes, tiny_model):
+    from core.predict import predict
+    splits = {"train": cubes[:2], "val": cubes[2:3], "test": cubes[3:]}
+    ens = exp_common.Ensemble([tiny_model, tiny_model])
+    mesh = cubes[3][0]
+    assert np.allclose(ens.predict(mesh), predict(mesh, tiny_model))
+    rows, data = exp_table1.run_table1(splits, (), models_dir=None, ensemble=[tiny_model, tiny_model],
+                                       log=lambda *_: None)
+    assert [r[0] for r in rows] == [exp_table1.NAMES["ensemble"], "artist seams (same unwrap)"]
+    assert len(rows[0]) == len(exp_table1.HEADER) and rows[0][3] == "1+1 (0+0)"
+    single = exp_common.detection(splits["test"], exp_common.probabilities(tiny_model, splits["test"]))
+    assert data["rows"]["ensemble"]["detection"]["f1"] == pytest.approx(single["f1"])
+
+
 def test_table2_variants(cubes):
     rng = np.random.default_rng(0)
     test = cubes[3:]
@@ -125,7 +139,8 @@ def test_pp_sweep_choice_respects_shells_and_small_shells():
 
 def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
     v = exp_recipe.variants()
-    assert list(v) == ["base", "+direction", "+cosine", "tuned"]
+    assert list(v)[:4] == ["base", "+direction", "+cosine", "tuned"]
+    assert v["tuned, seam weight 2"].seam_weight == 2.0 and v["tuned, dropout 0.2"].model.dropout == 0.2
     assert v["tuned"] == exp_common.tuned_config()
     assert "direction" not in v["base"].features.edge and "direction" in v["+direction"].features.edge
     assert (v["+cosine"].lr_schedule, v["+cosine"].select_by) == ("cosine", "val_f1")
