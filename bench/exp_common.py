@@ -61,14 +61,16 @@ def load_mh10000(dataset_dir: str | Path = MH10000_DIR) -> dict[str, list]:
     return {s: pairs(load_split(dataset_dir, s)) for s in ("train", "val", "test")}
 
 
-def tuned_config(seam_weight: float = 10.0) -> TrainConfig:
+def tuned_config(seam_weight: float = 2.0, dropout: float = 0.2) -> TrainConfig:
     """The long-run recipe (``--archs tuned``, docs/experiments.md): GraphSAGE-mean 3 x 64 on the fast default's
-    features plus the edge direction, Adam lr 5e-3 falling along a half cosine over the budget, the kept epoch
-    chosen by validation F1 (patience off: the schedule and the budget end the run)."""
+    features plus the edge direction, Adam lr 5e-3 falling along a half cosine over the budget, dropout 0.2 before
+    each convolution, seam weight 2, the kept epoch chosen by validation F1 (patience off: the schedule and the
+    budget end the run). Seam weight and dropout were chosen among three 93-body runs by validation F1
+    (bench/results/exp_table1_tuned.md)."""
     return TrainConfig(
         features=FeatureConfig(vertex=("position_fourier", "normal", "gaussian_curvature"),
                                edge=("dihedral", "length_ratio", "direction")),
-        model=ModelConfig(arch="sage-mean", hidden=64, layers=3), lr=5e-3, seam_weight=seam_weight,
+        model=ModelConfig(arch="sage-mean", hidden=64, layers=3, dropout=dropout), lr=5e-3, seam_weight=seam_weight,
         lr_schedule="cosine", select_by="val_f1", patience=1000)
 
 

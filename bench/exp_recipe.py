@@ -6,8 +6,10 @@ dihedral angle, edge length ratio), lr 5e-3, seam weight 10:
 - ``base``: the long run's recipe (constant learning rate, kept epoch by validation loss);
 - ``+direction``: the edge direction feature added;
 - ``+cosine``: a cosine learning-rate schedule over the budget and the kept epoch chosen by validation F1;
-- ``tuned``: both (``exp_common.tuned_config``);
-- two variations of ``tuned``: seam weight 2 instead of 10, and dropout 0.2 before each convolution.
+- ``tuned``: both (``exp_common.tuned_config`` at seam weight 10 and no dropout);
+- two variations of ``tuned``: seam weight 2 instead of 10, and dropout 0.2 before each convolution. (The final
+  recipe has both: chosen among three 93-body runs by validation F1, where dropout, which slows the first
+  minutes shown here, pays off over the hour.)
 
 Each trains on the first ``--train`` MH10000 training bodies for ``--budget`` wall-clock seconds (seed 0, 1 torch
 thread, two variants at a time, one per core), selects on the 3 validation bodies and is measured on the 3 test
@@ -38,7 +40,7 @@ BASE_EDGE = ("dihedral", "length_ratio")
 
 
 def variants() -> dict:
-    tuned = tuned_config()
+    tuned = tuned_config(seam_weight=10.0, dropout=0.0)
     base = replace(tuned, lr_schedule="constant", select_by="val_loss", patience=50,
                    features=FeatureConfig(vertex=tuned.features.vertex, edge=BASE_EDGE))
     return {

@@ -141,7 +141,7 @@ def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
     v = exp_recipe.variants()
     assert list(v)[:4] == ["base", "+direction", "+cosine", "tuned"]
     assert v["tuned, seam weight 2"].seam_weight == 2.0 and v["tuned, dropout 0.2"].model.dropout == 0.2
-    assert v["tuned"] == exp_common.tuned_config()
+    assert v["tuned"] == exp_common.tuned_config(seam_weight=10.0, dropout=0.0)
     assert "direction" not in v["base"].features.edge and "direction" in v["+direction"].features.edge
     assert (v["+cosine"].lr_schedule, v["+cosine"].select_by) == ("cosine", "val_f1")
     assert v["+direction"].model == v["base"].model == v["tuned"].model
