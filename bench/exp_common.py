@@ -74,11 +74,21 @@ def tuned_config(seam_weight: float = 2.0, dropout: float = 0.2) -> TrainConfig:
         lr_schedule="cosine", select_by="val_f1", patience=1000)
 
 
+RECIPES = {"fast": (fast_default, "core.config.fast_default()"),
+           "tuned": (tuned_config, "bench/exp_common.tuned_config()")}
+"""Named training recipes other than the paper's: ``arch -> (config factory, how the tables name it)``."""
+
+
 def config_for(arch: str, max_seconds: float | None, max_epochs: int = 1000, seed: int = 0) -> TrainConfig:
     """The paper's settings for ``arch`` (the fast default for ``"fast"``, the long-run recipe for ``"tuned"``)
     with a wall-clock budget."""
-    base = {"fast": fast_default, "tuned": tuned_config}.get(arch, lambda: paper_default(arch))()
+    base = RECIPES[arch][0]() if arch in RECIPES else paper_default(arch)
     return replace(base, max_seconds=max_seconds, max_epochs=max_epochs, seed=seed)
+
+
+def recipe_name(arch: str) -> str:
+    """How the tables name the settings ``config_for(arch, ...)`` uses."""
+    return RECIPES[arch][1] if arch in RECIPES else "the paper settings"
 
 
 def train_timed(train_set, val_set, config: TrainConfig) -> tuple[object, dict]:

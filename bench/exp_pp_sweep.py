@@ -82,7 +82,8 @@ def main() -> None:
     wall = time.perf_counter() - t0
     text = "\n".join(["# Post-processing parameters on the validation bodies", "", f"Machine: {machine_note()}", "",
                       f"Model: bench/data/exp_models/{args.model}; the {len(val)} MH10000 validation bodies; other "
-                      "parameters at their defaults (min shell 25 faces, DST on; DST 'keep' only adds links between the seams, 'replace' may re-route them); unwrap quality 'final'. Means "
+                      "parameters at their defaults (min shell 25 faces, DST on; DST 'keep' only adds links between "
+                      "the seams, 'replace' may re-route them); unwrap quality 'final'. Means "
                       "over the bodies (min shell: smallest; shells < 25: total).", "",
                       md_table(HEADER, rows), "",
                       f"Chosen for the test bodies (bench/exp_table1.py): {_chosen(data, art)}.", "",

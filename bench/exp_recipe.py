@@ -34,8 +34,8 @@ from exp_common import (MH10000_DIR, detection, load_mh10000, machine_note, md_t
 
 from core.config import FeatureConfig
 
-HEADER = ["variant", "direction feature", "schedule / selection", "seam weight", "dropout", "epochs (kept)", "train s", "val F1 %",
-          "FPR %", "TPR %", "Acc %", "F1 %"]
+HEADER = ["variant", "direction feature", "schedule / selection", "seam weight", "dropout", "epochs (kept)", "train s",
+          "val F1 %", "FPR %", "TPR %", "Acc %", "F1 %"]
 BASE_EDGE = ("dihedral", "length_ratio")
 
 

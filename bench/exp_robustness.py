@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from exp_common import (MH10000_DIR, config_for, detection, load_mh10000, machine_note, md_table, pairs, pct,
-                        probabilities, train_timed, write_result)
+                        probabilities, recipe_name, train_timed, write_result)
 
 from core.augment import augment
 
@@ -139,7 +139,7 @@ def main() -> None:
         "# Supplement on MH10000: random splits and augmentation", "",
         f"Machine: {machine_note()}", "",
         f"Data: MH10000 (`{args.data}`), {len(pool)} bodies of {pool[0][0].n_faces} faces. Model: `{args.arch}` "
-        f"({'core.config.fast_default()' if args.arch == 'fast' else 'the paper settings'}) with a "
+        f"({recipe_name(args.arch)}) with a "
         f"{args.budget:.0f} s wall-clock training budget per model (REDUCED: the paper trains each to early "
         "stopping); training seed = split seed. "
         f"Training bodies per split and for the augmented-dataset run: {args.train or 'all'} (REDUCED when not all: "

@@ -8,7 +8,8 @@ from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..config import ARCHITECTURES, DUAL_KINDS, LR_SCHEDULES, SELECT_BY, ConfigError, TrainConfig, fast_default, paper_default
+from ..config import (ARCHITECTURES, DUAL_KINDS, LR_SCHEDULES, SELECT_BY, ConfigError, TrainConfig, fast_default,
+                      paper_default)
 from ..errors import GraphSeamError
 from .learning_data import load_labelled, short_name, split_holdout
 from .progressbar import ProgressBar

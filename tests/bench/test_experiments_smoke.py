@@ -142,6 +142,10 @@ def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
     assert list(v)[:4] == ["base", "+direction", "+cosine", "tuned"]
     assert v["tuned, seam weight 2"].seam_weight == 2.0 and v["tuned, dropout 0.2"].model.dropout == 0.2
     assert v["tuned"] == exp_common.tuned_config(seam_weight=10.0, dropout=0.0)
+    # One table of named recipes: config_for builds them, recipe_name names them (never as the paper's settings).
+    assert exp_common.config_for("tuned", 60.0).lr_schedule == "cosine"
+    assert [exp_common.recipe_name(a) for a in ("fast", "tuned", "gin")] == [
+        "core.config.fast_default()", "bench/exp_common.tuned_config()", "the paper settings"]
     assert "direction" not in v["base"].features.edge and "direction" in v["+direction"].features.edge
     assert (v["+cosine"].lr_schedule, v["+cosine"].select_by) == ("cosine", "val_f1")
     assert v["+direction"].model == v["base"].model == v["tuned"].model
