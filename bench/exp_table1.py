@@ -193,7 +193,8 @@ def main() -> None:
         f"{args.train or n_tr} training bodies (column 'train meshes'), GAT and GraphSAGE-LSTM on the first "
         f"{args.slow_train} only (a step costs seconds on 2 shared cores). Torch runs 1 thread (2 threads measured "
         "3-4x slower per step on these loaded cores) under `nice -n 10`. 'epochs (best)' = epochs run "
-        "(epoch whose validation loss was lowest, whose weights were kept).", "",
+        "(the epoch whose weights were kept: lowest validation loss, or highest validation F1 for the tuned "
+        "recipe).", "",
         "Detection: micro averages over the test bodies at threshold 0.5 (FPR with 3 decimals); 'TPR @ FPR<=0.04%' "
         "is the best ROC point whose FPR is at most the paper's best FPR (an oracle threshold, for reference); "
         "'val thr' is the threshold of best F1 on the validation bodies, and the '@val thr' columns apply it to the "
