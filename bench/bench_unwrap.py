@@ -169,7 +169,7 @@ def bench_mesh(label: str, mesh: Mesh, runs: int, params: PostprocessParams, mod
         slimpack_t.append(s["slim"] + s["pack"])
     timing["lscm_preview"] = statistics.median(lscm_t)
     timing["slim_pack"] = statistics.median(slimpack_t)
-    t_full, _ = median_s(lambda: unwrap(mesh, postprocess_stages(mesh, p, params)["dst"],
+    t_full, _ = median_s(lambda: unwrap(mesh, postprocess_stages(mesh, p, params)["ends"],
                                         UnwrapOptions(quality="final")), max(1, min(runs, 3)), "full")
     timing["full_from_probabilities"] = t_full
     timing["cpu"] = dict(CPU)

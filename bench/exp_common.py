@@ -204,7 +204,7 @@ def bpp_app(test_set, probs, params: PostprocessParams = PostprocessParams()) ->
     per, counts = [], []
     for (mesh, truth), p in zip(test_set, probs):
         stages = postprocess_stages(mesh, p, params)
-        final = stages["dst" if params.dst else "merge"]
+        final = stages["ends"]
         counts.append(confusion(truth, final))
         per.append((uv_figures(mesh, stages["threshold"], params.min_shell_faces),
                     uv_figures(mesh, final, params.min_shell_faces)))

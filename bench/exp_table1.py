@@ -28,7 +28,8 @@ from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, Ensemble, artist_fi
                         write_result)
 
 from core.checkpoint import load_model
-from core.postprocess import PostprocessParams
+from core.metrics import confusion, rates, summed
+from core.postprocess import PostprocessParams, ends_seams, threshold_seams
 from tables import RESULTS
 
 ALL_ARCHS = ("fast", "sage-mean", "gcn", "sage-gcn", "gin", "sage-pool", "gat", "sage-lstm")
@@ -45,7 +46,7 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
                slow_train: int = 15, n_train: int | None = None, params: PostprocessParams = PostprocessParams(),
                models_dir=MODELS_DIR, model_prefix: str = "table1",
                max_epochs: int = 1000, retrain: bool = False, eval_only: bool = False,
-               val_params: dict | None = None, ensemble: list | None = None,
+               val_params: dict | None = None, ensemble: list | None = None, seed: int = 0,
                log=print) -> tuple[list[list], dict]:
     """Rows of Table 1 (``HEADER`` columns, artist row last) and the raw figures per row. ``val_params`` maps a
     model name (``PREFIX_ARCH``) to post-processing parameters chosen on the validation bodies
@@ -63,7 +64,7 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
             facts, b = model.facts(), None
             train_set = train_all[:facts["train_meshes"]]
         else:
-            config = config_for(arch, b, max_epochs=max_epochs)
+            config = config_for(arch, b, max_epochs=max_epochs, seed=seed)
             model, facts = cached_model(f"{model_prefix}_{arch}", train_set, val, config, retrain=retrain,
                                         models_dir=models_dir, any_config=eval_only)
         t = time.perf_counter()
@@ -72,12 +73,14 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
         thr = best_f1_threshold([s for _, s in val], probabilities(model, val))
         det_thr = detection(test, probs, thr)
         bpp, app, _ = bpp_app(test, probs, params)
+        det_ends = ends_detection(test, probs, params)
         data["rows"][arch] = {"facts": facts, "detection": det, "bpp": bpp, "app": app, "budget": b,
                               "beats_paper": beats_paper(det), "val_threshold": thr,
                               "features": model.features.to_dict(), "lr": model.metadata["train_config"]["lr"],
                               "seam_weight": model.metadata["train_config"]["seam_weight"],
                               "detection_at_val_threshold": det_thr,
                               "beats_paper_at_val_threshold": beats_paper(det_thr),
+                              "detection_with_ends": det_ends, "beats_paper_with_ends": beats_paper(det_ends),
                               "eval_seconds": time.perf_counter() - t}
         chosen = (val_params or {}).get(f"{model_prefix}_{arch}")
         if chosen is not None:
@@ -99,6 +102,16 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
     return rows, data
 
 
+def ends_detection(test_set, probs, params: PostprocessParams) -> dict:
+    """Micro detection figures of the thresholded seams after the seam-ends stage alone (``core.seam_ends``: short
+    gaps closed, short stubs pruned; no skeleton, small-shell merge or DST), against the artist's seams."""
+    counts = []
+    for (mesh, truth), p in zip(test_set, probs):
+        seams = ends_seams(mesh, p, threshold_seams(mesh, p, params.threshold), params)
+        counts.append(confusion(truth, seams))
+    return rates(summed(counts))
+
+
 def targets_text(data: dict, params: PostprocessParams) -> list[str]:
     """Met/missed lines for the issue's targets."""
     art = data["artist"]
@@ -111,6 +124,10 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
     out.append("- The same at the threshold of best validation F1 (chosen on the validation bodies, applied unchanged "
                "to the test bodies): " + (f"MET by {', '.join(NAMES[a] for a in best_thr)}." if best_thr
                                          else "MISSED by every row."))
+    best_ends = [a for a, r in data["rows"].items() if r.get("beats_paper_with_ends")]
+    out.append("- The same for the thresholded seams after the seam-ends stage alone (a post-processing rule, not "
+               "the network: the paper's figures are the network's): "
+               + (f"MET by {', '.join(NAMES[a] for a in best_ends)}." if best_ends else "MISSED by every row."))
     if "fast" in data["rows"]:
         d = data["rows"]["fast"]["detection"]
         out.append(f"- Fast default: FPR {pct(d['fpr'], 3)} %, TPR {pct(d['tpr'])} %, accuracy "
@@ -130,7 +147,8 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
             within = abs(v["shells"] - art["shells"]) <= 0.2 * art["shells"]
             out.append(f"- {NAMES[arch]} after post-processing with the parameters chosen on the validation bodies "
                        f"(bench/results/exp_pp_sweep.md: threshold {v['params']['threshold']}, skeleton distance "
-                       f"{v['params']['skeleton_distance']}, DST "
+                       f"{v['params']['skeleton_distance']}, seam ends "
+                       f"{'on' if v['params'].get('max_gap', 0) or v['params'].get('max_spur', 0) else 'off'}, DST "
                        f"{'keeping' if v['params'].get('dst_keep_seams', True) else 'replacing'} seams): "
                        f"shells {v['shells']:.1f} "
                        f"({'within' if within else 'NOT within'} 20 %); shells below {params.min_shell_faces} faces: "
@@ -165,6 +183,7 @@ def main() -> None:
     ap.add_argument("--model-prefix", default="table1", help="models are cached as bench/data/exp_models/PREFIX_ARCH")
     ap.add_argument("--ensemble", help="comma-separated cached model names (bench/data/exp_models/NAME) for an extra "
                                        "row averaging their probabilities")
+    ap.add_argument("--seed", type=int, default=0, help="training seed (TrainConfig.seed) of the rows trained here")
     args = ap.parse_args()
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
@@ -175,7 +194,7 @@ def main() -> None:
                             retrain=args.retrain, model_prefix=args.model_prefix,
                             eval_only=args.eval_only, val_params=swept_params(),
                             ensemble=[load_model(MODELS_DIR / n) for n in args.ensemble.split(",")]
-                            if args.ensemble else None)
+                            if args.ensemble else None, seed=args.seed)
     test = splits["test"]
     n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))
     wall = time.perf_counter() - t0
@@ -184,8 +203,8 @@ def main() -> None:
         f"Machine: {machine_note()}", "",
         f"Data: MH10000 from `{args.data}` (bench/data, git-ignored): {n_tr} train / {n_va} validation / {n_te} test "
         f"bodies, each {test[0][0].n_faces} faces, {test[0][0].n_edges} edges, "
-        f"{sum(int(s.sum()) for _, s in test)} seam edges over the test set. Training seed 0 (TrainConfig.seed), "
-        "dataset seed 0.", "",
+        f"{sum(int(s.sum()) for _, s in test)} seam edges over the test set. Training seed {args.seed} "
+        "(TrainConfig.seed), dataset seed 0.", "",
         "Settings: the paper's (3 layers x 64, residual after every layer, seam weight 100, Adam lr 5e-4, patience "
         "50, features position + normal + Gaussian curvature, line graph); the fast default is "
         "`core.config.fast_default()`. REDUCED: training stops at the wall-clock budget in the 'budget s' column "
@@ -211,6 +230,14 @@ def main() -> None:
         md_table(["model", "FPR %", "TPR %", "Acc %", "F1 %"],
                  [[NAMES[a], pct(r["app"]["detection"]["fpr"], 3), pct(r["app"]["detection"]["tpr"]),
                    pct(r["app"]["detection"]["accuracy"]), pct(r["app"]["detection"]["f1"])]
+                  for a, r in data["rows"].items()]), "",
+        "The thresholded seams (threshold 0.5) after the seam-ends stage alone (`core.seam_ends`: gaps of up to "
+        f"{params.max_gap} edges between open seam ends closed when their geometric-mean probability is at least "
+        f"{params.gap_min_probability}, stubs of up to {params.max_spur} edges below mean probability "
+        f"{params.spur_max_probability} pruned; no skeleton, merge or DST), against the artist's:", "",
+        md_table(["model", "FPR %", "TPR %", "Acc %", "F1 %"],
+                 [[NAMES[a], pct(r["detection_with_ends"]["fpr"], 3), pct(r["detection_with_ends"]["tpr"]),
+                   pct(r["detection_with_ends"]["accuracy"]), pct(r["detection_with_ends"]["f1"])]
                   for a, r in data["rows"].items()]), "",
         f"Paper's best (GraphSAGE-LSTM on CG10000): FPR {pct(PAPER_BEST['fpr'])} %, TPR {pct(PAPER_BEST['tpr'])} %, "
         f"accuracy {pct(PAPER_BEST['accuracy'])} %.", "",

@@ -4,7 +4,9 @@ Rows (all on the same probabilities, all flattened by ``core.unwrap.unwrap(quali
 - thresholded seams (before post-processing);
 - DST alone: threshold -> small-shell merge -> Distortion Steiner Tree, no skeleton (``skeleton_distance=0``);
 - skeleton alone: threshold -> skeleton -> merge (``dst=False``);
-- skeleton + DST: the project's default ``postprocess`` (skeleton and merge nested in the threshold);
+- skeleton + DST: the paper's stages with the skeleton and merge nested in the threshold;
+- skeleton + DST + seam ends: the project's default ``postprocess`` (``core.seam_ends`` after DST closes short gaps
+  between open seam ends and prunes short stubs), and DST alone + seam ends;
 - the paper's per-threshold thinning and merge (``nested=False``), without and with DST, side by side;
 - skeleton + DST, then SLIM run longer (``slim_iterations=60``, tolerance 1e-5), the "more optimisation" refinement;
 - skeleton + DST, then xatlas on the predicted shells (``xatlas.parametrize`` on the mesh cut along the seams:
@@ -77,20 +79,24 @@ def run_table2(test_set, probs, params: PostprocessParams = PostprocessParams(),
     def add(name, fig):
         variants.setdefault(name, []).append(fig)
 
+    no_ends = replace(params, max_gap=0, max_spur=0)  # the paper's stages only
     for (mesh, truth), p in zip(test_set, probs):
         t = time.perf_counter()
         default = postprocess_stages(mesh, p, params)
         t_default = time.perf_counter() - t
         t = time.perf_counter()
-        dst_only = postprocess_stages(mesh, p, replace(params, skeleton_distance=0))["dst"]
+        dst_stages = postprocess_stages(mesh, p, replace(params, skeleton_distance=0))
+        dst_only = dst_stages["dst"]
         t_dst = time.perf_counter() - t
         t = time.perf_counter()
-        paper = postprocess_stages(mesh, p, replace(params, nested=False))
+        paper = postprocess_stages(mesh, p, replace(no_ends, nested=False))
         t_paper = time.perf_counter() - t
         add("thresholded (BPP)", _ours(mesh, default["threshold"], ms))
         add("DST alone (no skeleton)", dict(_ours(mesh, dst_only, ms), post_seconds=t_dst))
         add("skeleton alone (no DST)", _ours(mesh, default["merge"], ms))
-        add("skeleton + DST (default)", dict(_ours(mesh, default["dst"], ms), post_seconds=t_default))
+        add("skeleton + DST", _ours(mesh, default["dst"], ms))
+        add("skeleton + DST + seam ends (default)", dict(_ours(mesh, default["ends"], ms), post_seconds=t_default))
+        add("DST alone + seam ends", dict(_ours(mesh, dst_stages["ends"], ms), post_seconds=t_dst))
         add("paper's thinning + merge (nested off), no DST", _ours(mesh, paper["merge"], ms))
         add("paper's thinning + merge (nested off) + DST", dict(_ours(mesh, paper["dst"], ms), post_seconds=t_paper))
         add("skeleton + DST, SLIM 60 iterations", _ours(mesh, default["dst"], ms, long_slim))

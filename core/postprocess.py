@@ -1,4 +1,4 @@
-"""Seam probabilities to clean seams: threshold, skeletonize, merge small shells, Distortion Steiner Tree.
+"""Seam probabilities to clean seams: threshold, skeletonize, merge small shells, Distortion Steiner Tree, seam ends.
 
 ``postprocess(mesh, probabilities, params)`` is the one function the CLI and the app call (the app from live
 sliders); the stages are exposed separately for the benchmarks and the app's stats. See docs/postprocess.md.
@@ -14,12 +14,13 @@ import numpy as np
 from .errors import GraphSeamError
 from .mesh import Mesh, shell_labels
 from .nested_seams import nested_seams
+from .seam_ends import clean_seam_ends
 from .skeleton import seam_eligible, skeletonize
 from .steiner import distortion_steiner_tree
 from .versioned import from_versioned_dict, to_versioned_dict
 
 POSTPROCESS_SCHEMA_VERSION = 1
-STAGES = ("threshold", "skeleton", "merge", "dst")
+STAGES = ("threshold", "skeleton", "merge", "dst", "ends")
 
 
 @dataclass(frozen=True)
@@ -35,8 +36,13 @@ class PostprocessParams:
         dst_keep_seams: DST keeps the seams it is given and adds the tree's connecting edges (the interior seams
             weigh almost nothing in the tree); False: the tree edges replace the interior seams, as in the paper.
         nested: skeleton and small-shell merge nested in the threshold (``core.nested_seams``: raising the
-            threshold never adds a seam); False runs the paper's per-threshold thinning (``core.skeleton``)
-            and then :func:`merge_small_shells`.
+            threshold never adds a seam before DST); False runs the paper's per-threshold thinning
+            (``core.skeleton``) and then :func:`merge_small_shells`.
+        max_gap: the seam-ends stage (``core.seam_ends``) closes gaps of at most this many edges at open seam
+            ends (0 = off).
+        gap_min_probability: a gap is closed only when the geometric mean probability of its edges is at least
+            this.
+        max_spur: the seam-ends stage removes stubs of at most this many edges (0 = off).
     """
 
     threshold: float = 0.5
@@ -46,12 +52,20 @@ class PostprocessParams:
     dst_min_weight: float = 0.01
     dst_keep_seams: bool = True
     nested: bool = True
+    max_gap: int = 2
+    gap_min_probability: float = 0.05
+    max_spur: int = 2
+    spur_max_probability: float = 0.95
 
     def __post_init__(self):
         if not (0.0 <= float(self.threshold) <= 1.0):
             raise GraphSeamError(f"threshold must be in [0, 1], got {self.threshold}")
         if int(self.skeleton_distance) < 0 or int(self.min_shell_faces) < 0:
             raise GraphSeamError("skeleton_distance and min_shell_faces must be >= 0")
+        if int(self.max_gap) < 0 or int(self.max_spur) < 0:
+            raise GraphSeamError("max_gap and max_spur must be >= 0")
+        if not (0.0 < float(self.gap_min_probability) <= 1.0):
+            raise GraphSeamError(f"gap_min_probability must be in (0, 1], got {self.gap_min_probability}")
         if not (0.0 < float(self.dst_min_weight) <= 1.0):
             raise GraphSeamError(f"dst_min_weight must be in (0, 1], got {self.dst_min_weight}")
 
@@ -134,8 +148,8 @@ def merge_small_shells(mesh: Mesh, seams: np.ndarray, min_faces: int,
 
 def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams(),
                        seconds: dict | None = None) -> dict[str, np.ndarray]:
-    """The seams ``(E,)`` bool after each stage: ``threshold``, ``skeleton``, ``merge`` and (when
-    ``params.dst``) ``dst``. Wall time of each stage is written into ``seconds`` when given.
+    """The seams ``(E,)`` bool after each stage: ``threshold``, ``skeleton``, ``merge``, (when ``params.dst``)
+    ``dst``, and ``ends`` (the final seams). Wall time of each stage is written into ``seconds`` when given.
 
     With ``params.nested`` the skeleton and the merge are one sweep (:func:`core.nested_seams.nested_seams`);
     ``skeleton`` is then that sweep without the small-shell rule, and ``merge`` the sweep with it (the seams
@@ -156,6 +170,9 @@ def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = Po
         t = time.perf_counter()
         out["dst"] = dst_seams(mesh, out["merge"], params)
         timings["dst"] = time.perf_counter() - t
+    t = time.perf_counter()
+    out["ends"] = ends_seams(mesh, p, out["dst" if params.dst else "merge"], params)
+    timings["ends"] = time.perf_counter() - t
     return out
 
 
@@ -163,6 +180,16 @@ def pre_dst_seams(mesh: Mesh, probabilities, params: PostprocessParams = Postpro
     """The seams before DST (threshold, skeleton, small shells) without the intermediate stages."""
     p = check_probabilities(mesh, probabilities)
     return _merged(mesh, p, threshold_seams(mesh, p, params.threshold), params)
+
+
+def ends_seams(mesh: Mesh, probabilities, seams: np.ndarray,
+               params: PostprocessParams = PostprocessParams()) -> np.ndarray:
+    """The seam-ends stage (``core.seam_ends``: close short gaps, prune stubs) with ``params``' settings."""
+    p = check_probabilities(mesh, probabilities)
+    return clean_seam_ends(mesh, p, seams, seam_eligible(mesh), max_gap=int(params.max_gap),
+                           min_probability=float(params.gap_min_probability), max_spur=int(params.max_spur),
+                           spur_max_probability=float(params.spur_max_probability),
+                           min_shell_faces=int(params.min_shell_faces))
 
 
 def _skeleton(mesh: Mesh, p: np.ndarray, candidates: np.ndarray, params: PostprocessParams) -> np.ndarray:
@@ -184,11 +211,11 @@ def _merged(mesh: Mesh, p: np.ndarray, candidates: np.ndarray, params: Postproce
 
 
 def postprocess(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
-    """Seam probabilities ``(E,)`` to seams ``(E,)`` bool (threshold, skeleton, small shells, DST)."""
+    """Seam probabilities ``(E,)`` to seams ``(E,)`` bool (threshold, skeleton, small shells, DST, seam ends)."""
     seams = pre_dst_seams(mesh, probabilities, params)
-    if not params.dst:
-        return seams
-    return dst_seams(mesh, seams, params)
+    if params.dst:
+        seams = dst_seams(mesh, seams, params)
+    return ends_seams(mesh, probabilities, seams, params)
 
 
 def dst_seams(mesh: Mesh, seams: np.ndarray, params: PostprocessParams = PostprocessParams()) -> np.ndarray:

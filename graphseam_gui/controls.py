@@ -72,6 +72,9 @@ class ControlsPanel(QtWidgets.QWidget):
         self.skeleton = SliderSpin(0, 10)
         self.min_shell = SliderSpin(0, 2000)
         self.dst = QtWidgets.QCheckBox("distortion Steiner tree (DST)")
+        self.ends = QtWidgets.QCheckBox("close seam gaps, prune stubs")
+        self.ends.setToolTip("close gaps of up to 2 edges between open seam ends and remove stubs of up to 2 edges "
+                             "(docs/postprocess.md)")
         self.source = QtWidgets.QComboBox()
         self.source.addItems(["prediction", "labels"])
         self.shells = QtWidgets.QCheckBox("colour shells")
@@ -80,6 +83,7 @@ class ControlsPanel(QtWidgets.QWidget):
         form.addRow("skeleton distance", self.skeleton)
         form.addRow("min shell faces", self.min_shell)
         form.addRow(self.dst)
+        form.addRow(self.ends)
         form.addRow(self.shells)
         self.tool = QtWidgets.QComboBox()
         self.tool.addItems(["view", "add", "erase", "path", "brush", "brush_erase"])
@@ -95,6 +99,7 @@ class ControlsPanel(QtWidgets.QWidget):
         self.skeleton.value_changed.connect(lambda v: document.set_settings(skeleton_distance=int(v)))
         self.min_shell.value_changed.connect(lambda v: document.set_settings(min_shell_faces=int(v)))
         self.dst.toggled.connect(lambda on: document.set_settings(dst=on))
+        self.ends.toggled.connect(lambda on: document.set_settings(seam_ends=on))
         self.source.currentTextChanged.connect(document.set_seam_source)
         self.shells.toggled.connect(document.set_show_shells)
         self.tool.currentTextChanged.connect(document.set_tool)
@@ -111,6 +116,7 @@ class ControlsPanel(QtWidgets.QWidget):
         self.skeleton.set_value(s.skeleton_distance)
         self.min_shell.set_value(s.min_shell_faces)
         for widget, setter in ((self.dst, lambda: self.dst.setChecked(s.dst)),
+                               (self.ends, lambda: self.ends.setChecked(s.seam_ends)),
                                (self.source, lambda: self.source.setCurrentText(self.doc.seam_source)),
                                (self.shells, lambda: self.shells.setChecked(self.doc.show_shells)),
                                (self.tool, lambda: self.tool.setCurrentText(self.doc.tool)),

@@ -36,12 +36,15 @@ class SeamSettings:
     skeleton_distance: int = _PP_DEFAULTS.skeleton_distance
     min_shell_faces: int = _PP_DEFAULTS.min_shell_faces
     dst: bool = _PP_DEFAULTS.dst
+    seam_ends: bool = _PP_DEFAULTS.max_gap > 0 or _PP_DEFAULTS.max_spur > 0
     quality: str = "preview"
 
     def postprocess_params(self) -> core_postprocess.PostprocessParams:
+        ends = {} if self.seam_ends else {"max_gap": 0, "max_spur": 0}
         return core_postprocess.PostprocessParams(threshold=float(self.threshold),
                                                   skeleton_distance=int(self.skeleton_distance),
-                                                  min_shell_faces=int(self.min_shell_faces), dst=bool(self.dst))
+                                                  min_shell_faces=int(self.min_shell_faces), dst=bool(self.dst),
+                                                  **ends)
 
 
 def default_settings() -> SeamSettings:
@@ -127,13 +130,15 @@ def postprocess(mesh: Mesh, probabilities: np.ndarray, settings: SeamSettings) -
 
 def postprocess_in_two_steps(mesh: Mesh, probabilities: np.ndarray, settings: SeamSettings):
     """The same seams as :func:`postprocess`, as a generator: first the seams before the Distortion Steiner Tree
-    (threshold, skeleton, small shells: fast), then, when DST is on, the final seams. Lets the app show seams
-    while DST (which needs an unwrap of its own) is still running."""
+    (threshold, skeleton, small shells, seam ends: fast), then, when DST is on, the final seams. Lets the app show
+    seams while DST (which needs an unwrap of its own) is still running."""
     params = settings.postprocess_params()
-    merged = np.asarray(core_postprocess.postprocess(mesh, probabilities, replace(params, dst=False)), dtype=bool)
-    yield merged, not params.dst
+    merged = core_postprocess.pre_dst_seams(mesh, probabilities, params)
+    quick = core_postprocess.ends_seams(mesh, probabilities, merged, params)
+    yield np.asarray(quick, dtype=bool), not params.dst
     if params.dst:
-        final = core_postprocess.dst_seams(mesh, merged, params)
+        final = core_postprocess.ends_seams(mesh, probabilities, core_postprocess.dst_seams(mesh, merged, params),
+                                            params)
         yield np.asarray(final, dtype=bool), True
 
 

@@ -25,6 +25,10 @@ def register(sub) -> None:
     p.add_argument("--skeleton-distance", type=int, default=None, help="skeleton distance in edges (default 3)")
     p.add_argument("--min-shell-faces", type=int, default=None, help="merge shells smaller than this")
     p.add_argument("--no-dst", action="store_true", help="skip the Distortion Steiner Tree")
+    p.add_argument("--max-gap", type=int, default=None,
+                   help="close gaps of up to this many edges between open seam ends (default 2; 0 = off)")
+    p.add_argument("--max-spur", type=int, default=None,
+                   help="prune seam stubs of up to this many edges (default 2; 0 = off)")
     p.add_argument("--paper-skeleton", action="store_true",
                    help="the paper's per-threshold thinning and merge instead of the default threshold-nested one "
                         "(docs/postprocess.md)")
@@ -77,7 +81,9 @@ def run(args) -> int:
         threshold=defaults.threshold if args.threshold is None else args.threshold,
         skeleton_distance=defaults.skeleton_distance if args.skeleton_distance is None else args.skeleton_distance,
         min_shell_faces=defaults.min_shell_faces if args.min_shell_faces is None else args.min_shell_faces,
-        dst=not args.no_dst, nested=not args.paper_skeleton)
+        dst=not args.no_dst, nested=not args.paper_skeleton,
+        max_gap=defaults.max_gap if args.max_gap is None else args.max_gap,
+        max_spur=defaults.max_spur if args.max_spur is None else args.max_spur)
     seconds: dict[str, float] = {}
     probabilities = None
     if args.from_uv:
@@ -98,7 +104,7 @@ def run(args) -> int:
             probabilities = values
     if probabilities is not None:
         stages = postprocess_stages(mesh, probabilities, params, seconds)
-        seams = stages["dst" if params.dst else "merge"]
+        seams = stages["ends"]
     result = unwrap(mesh, seams, UnwrapOptions(quality=args.quality))
     report = dict(result.report)
     report["seconds"] = {**{k: round(v, 6) for k, v in seconds.items()}, **report["seconds"]}

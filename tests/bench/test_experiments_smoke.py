@@ -17,6 +17,7 @@ BENCH = Path(__file__).resolve().parents[2] / "bench"
 sys.path.insert(0, str(BENCH))
 
 from tests.core.learning_meshes import uv_cube  # noqa: E402
+from core.postprocess import PostprocessParams  # noqa: E402
 
 import exp_common  # noqa: E402
 import exp_generalization  # noqa: E402
@@ -24,6 +25,7 @@ import exp_robustness  # noqa: E402
 import exp_table1  # noqa: E402
 import exp_pp_sweep  # noqa: E402
 import exp_recipe  # noqa: E402
+import exp_seam_ends  # noqa: E402
 import exp_table2  # noqa: E402
 
 
@@ -65,10 +67,12 @@ def test_table1_rows_and_columns(cubes):
         det = data["rows"][arch]["detection"]
         assert 0.0 <= det["fpr"] <= 1.0 and 0.0 <= det["tpr"] <= 1.0
         assert data["rows"][arch]["app"]["flips"] == 0
+        ends = data["rows"][arch]["detection_with_ends"]
+        assert 0.0 <= ends["fpr"] <= 1.0 and 0.0 <= ends["tpr"] <= 1.0
     # The artist's cube seams: 6 square charts, no distortion to speak of.
     assert data["artist"]["shells"] == 6.0 and data["artist"]["area_distortion"] < 1e-3
     lines = exp_table1.targets_text(data, exp_table1.PostprocessParams())
-    assert len(lines) == 4 and ("MISSED" in lines[0] or "MET" in lines[0])
+    assert len(lines) == 5 and all("MISSED" in x or "MET" in x for x in lines[:3])
 
 
 def test_ensemble_row_averages_its_members(cubes, tiny_model):
@@ -90,10 +94,10 @@ def test_table2_variants(cubes):
     test = cubes[3:]
     probs = [np.clip(0.8 * s + 0.4 * rng.random(len(s)), 0, 1) for _, s in test]
     rows, data = exp_table2.run_table2(test, probs, log=lambda *_: None)
-    assert len(rows) == 11 and all(len(r) == len(exp_table2.HEADER) for r in rows)
+    assert len(rows) == 13 and all(len(r) == len(exp_table2.HEADER) for r in rows)
     assert rows[0][0] == "thresholded (BPP)" and rows[-1][0] == "artist seams, SLIM 60 iterations"
     assert all(math.isfinite(v) for v in _finite_cells(rows))
-    assert all(f["flips"] == 0 for f in data["variants"]["skeleton + DST (default)"])
+    assert all(f["flips"] == 0 for f in data["variants"]["skeleton + DST + seam ends (default)"])
     assert all(f["flips"] == 0 for f in data["variants"]["paper's thinning + merge (nested off) + DST"])
 
 
@@ -135,6 +139,12 @@ def test_pp_sweep_choice_respects_shells_and_small_shells():
                                      "0.5/3/replace": fig(0.07, 9.0), "0.3/2/replace": fig(0.05, 9.0, small=2)})
     assert (best.threshold, best.skeleton_distance, best.dst_keep_seams) == (0.5, 3, False)
     assert exp_pp_sweep.best_params(data).dst_keep_seams is True
+    # So is the seam-ends stage; keys without it (older sweeps) mean the stage off, as it then was.
+    assert exp_pp_sweep.best_params(data).max_gap == 0
+    best = exp_pp_sweep.best_params({"artist": fig(0.1, 10.0), "0.5/0/keep/on": fig(0.07, 9.0),
+                                     "0.5/0/keep/off": fig(0.075, 9.0)})
+    assert best.skeleton_distance == 0 and best.max_gap == PostprocessParams().max_gap > 0
+    assert best.max_spur == PostprocessParams().max_spur > 0
 
 
 def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
@@ -155,3 +165,26 @@ def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
     assert [r[0] for r in rows] == ["base", "tuned"] and [r[1] for r in rows] == ["no", "yes"]
     assert all(len(r) == len(exp_recipe.HEADER) for r in rows)
     assert all(math.isfinite(x) for x in _finite_cells(rows))
+
+
+def test_seam_ends_error_structure_counts_a_known_gap_and_stub(cubes, tiny_model):
+    mesh, truth = cubes[0]
+    deg = exp_seam_ends.seam_degree(mesh, truth)
+    e = mesh.edges
+    gap = np.flatnonzero(truth & (deg[e[:, 0]] == 2) & (deg[e[:, 1]] == 2))[0]
+    stub = next(i for i in np.flatnonzero(~truth & mesh.topology.interior)
+                if sorted(deg[e[i]].tolist()) == [0, 2] and not set(e[i].tolist()) & set(e[gap].tolist()))
+    p = np.where(truth, 0.9, 0.0)
+    p[gap], p[stub] = 0.2, 0.7
+    s = exp_seam_ends.error_structure([(mesh, truth)], [p])
+    assert (s["fn"], s["fn_touch"], s["fn_between"]) == (1, 1, 1)
+    assert (s["fp"], s["fp_dead_end"], s["fp_stub"]) == (1, 1, 1)
+    assert s["median_p_between"] == pytest.approx(0.2)
+    structure, variant_rows, data = exp_seam_ends.run({"val": cubes[2:3], "test": cubes[3:]}, tiny_model,
+                                                     log=lambda *_: None)
+    assert len(structure) == 2 and all(len(r) == len(exp_seam_ends.STRUCTURE_HEADER) for r in structure)
+    assert all(len(r) == len(exp_seam_ends.VARIANT_HEADER) for r in variant_rows)
+    for split in ("val", "test"):
+        st = data[split]["structure"]
+        assert st["fn_between"] <= st["fn_touch"] <= st["fn"] and st["fp_stub"] <= st["fp_dead_end"] <= st["fp"]
+        assert all(v.get("flips", 0) == 0 for v in data[split]["variants"].values())

@@ -59,13 +59,14 @@ def test_cube_recovered_from_noisy_probabilities():
     cube = uv_cube(6)
     p = noisy_probabilities(cube, cube.uv_seams, seed=1)
     stages = postprocess_stages(cube, p, PostprocessParams(threshold=0.5, skeleton_distance=3, min_shell_faces=10))
-    assert list(stages) == ["threshold", "skeleton", "merge", "dst"]
-    for name in ("skeleton", "merge", "dst"):
+    assert list(stages) == ["threshold", "skeleton", "merge", "dst", "ends"]
+    for name in ("skeleton", "merge", "ends", "dst"):
         assert one_edge_thick(cube, stages[name]), name
     assert not (stages["skeleton"] & ~stages["threshold"]).any()
     assert not (stages["merge"] & ~stages["threshold"]).any()
-    n, lab = shell_labels(cube, stages["merge"])
-    assert np.bincount(lab).min() >= 10 or n == 1
+    for name in ("merge", "ends"):
+        n, lab = shell_labels(cube, stages[name])
+        assert np.bincount(lab).min() >= 10 or n == 1
 
 
 def test_merge_small_shells_merges_into_the_longest_neighbour():
