@@ -48,6 +48,34 @@ from .mesh import Mesh, check_edge_array
 from .skeleton import polygon_topology
 
 
+def cuts_off_small_shell(face_edges: np.ndarray, edge_faces: np.ndarray, interior: np.ndarray, seams: np.ndarray,
+                         e: int, limit: int) -> bool:
+    """With ``seams`` (``(E,)`` bool, ``e`` among them), is one side of edge ``e`` a shell of fewer than ``limit``
+    faces that does not reach the other side? A face search across interior non-seam edges, at most ``limit``
+    faces per side, so its cost does not grow with the mesh."""
+    f1, f2 = (int(f) for f in edge_faces[e])
+    if f1 < 0 or f2 < 0:
+        return False
+    for start, goal in ((f1, f2), (f2, f1)):
+        seen = {start}
+        stack = [start]
+        while stack and len(seen) < limit:
+            f = stack.pop()
+            for k in face_edges[f].tolist():
+                if seams[k] or not interior[k]:
+                    continue
+                a, b = edge_faces[k].tolist()
+                g = b if a == f else a
+                if g == goal:
+                    return False
+                if g not in seen:
+                    seen.add(g)
+                    stack.append(g)
+        if not stack and len(seen) < limit:
+            return True
+    return False
+
+
 class _UnionFind:
     """Union-find over vertex ids (a dict, so only touched vertices cost anything); ``base(v)`` gives the
     initial parent (``v`` itself, or a shared super node)."""
@@ -162,31 +190,8 @@ class _Filtration:
         return True
 
     def cuts_off_small_shell(self, e: int) -> bool:
-        """With the current seams, is one side of edge ``e`` a shell of fewer than ``min_faces`` faces that does
-        not reach the other side? (Face search across interior non-seam edges, at most ``min_faces`` per side.)"""
-        f1, f2 = (int(f) for f in self.edge_faces[e])
-        if f1 < 0 or f2 < 0:
-            return False
-        limit = self.min_faces
-        face_edges, edge_faces, interior, seams = self.face_edges, self.edge_faces, self.interior, self.seams
-        for start, goal in ((f1, f2), (f2, f1)):
-            seen = {start}
-            stack = [start]
-            while stack and len(seen) < limit:
-                f = stack.pop()
-                for k in face_edges[f].tolist():
-                    if seams[k] or not interior[k]:
-                        continue
-                    a, b = edge_faces[k].tolist()
-                    g = b if a == f else a
-                    if g == goal:
-                        return False
-                    if g not in seen:
-                        seen.add(g)
-                        stack.append(g)
-            if not stack and len(seen) < limit:
-                return True
-        return False
+        """With the current seams, is one side of edge ``e`` a shell of fewer than ``min_faces`` faces?"""
+        return cuts_off_small_shell(self.face_edges, self.edge_faces, self.interior, self.seams, e, self.min_faces)
 
     # -- labels -----------------------------------------------------------------------------------------
     def relabel(self, members: set[int], sources: list[tuple[int, int, int, int]]):

@@ -22,7 +22,8 @@ import heapq
 import numpy as np
 import scipy.sparse as sp
 
-from .mesh import Mesh, check_edge_array, shell_labels
+from .mesh import Mesh, check_edge_array
+from .nested_seams import cuts_off_small_shell
 
 EPS = 1e-6
 
@@ -133,18 +134,16 @@ def close_gaps(mesh: Mesh, probabilities: np.ndarray, seams: np.ndarray, eligibl
         if found is not None and found[0] / len(found[1]) <= limit:
             candidates.append((found[0] / len(found[1]), v, found[1]))
     candidates.sort(key=lambda t: (t[0], t[1]))
-    n_shells, shell = shell_labels(mesh, seams)
+    topo = mesh.topology
+    face_edges, edge_faces, interior = topo.face_edges, topo.edge_faces, topo.interior
     for _, v, path in candidates:
         if deg[v] != 1 or seams[path].any():
             continue  # an earlier bridge already reached this end, or took part of this path
-        trial = seams.copy()
-        trial[path] = True
-        if min_shell_faces > 1:
-            n_new, shell_new = shell_labels(mesh, trial)
-            if n_new > n_shells and np.bincount(shell_new, minlength=n_new).min() < min_shell_faces:
-                continue
-            n_shells = n_new
-        seams = trial
+        seams[path] = True
+        if min_shell_faces > 1 and any(cuts_off_small_shell(face_edges, edge_faces, interior, seams, e,
+                                                            min_shell_faces) for e in path):
+            seams[path] = False
+            continue
         np.add.at(deg, mesh.edges[path].reshape(-1), 1)
     return seams
 

@@ -6,7 +6,7 @@ from hypothesis import given, settings, strategies as st
 
 from core.mesh import shell_labels
 from core.nested_seams import nested_seams
-from core.postprocess import PostprocessParams, postprocess, postprocess_stages
+from core.postprocess import PostprocessParams, postprocess, postprocess_stages, pre_dst_seams
 from core.skeleton import one_edge_thick, seam_eligible, skeletonize
 from tests.core.learning_meshes import uv_cube
 from tests.core.test_cut import grid
@@ -82,14 +82,14 @@ def test_postprocess_is_nested_and_the_paper_mode_is_not_always(mh_body):
     DST is nested over 19 thresholds; the paper's per-threshold thinning and merge is kept as an option and shows
     why the default exists (it adds seams when the threshold rises)."""
     p = noisy_probabilities(mh_body, mh_body.uv_seams, seed=3)
-    nested = [postprocess(mh_body, p, PostprocessParams(threshold=t, dst=False)) for t in THRESHOLDS[2:-4]]
+    nested = [pre_dst_seams(mh_body, p, PostprocessParams(threshold=t)) for t in THRESHOLDS[2:-4]]
     for higher, lower in zip(nested, nested[1:]):
         assert not (higher & ~lower).any()
     for seams in nested:
         assert one_edge_thick(mh_body, seams)
         n, lab = shell_labels(mh_body, seams)
         assert np.bincount(lab).min() >= 25
-    paper = [postprocess(mh_body, p, PostprocessParams(threshold=t, dst=False, nested=False))
+    paper = [pre_dst_seams(mh_body, p, PostprocessParams(threshold=t, nested=False))
              for t in (0.4, 0.5, 0.6)]
     assert any((h & ~lo).any() for h, lo in zip(paper[1:], paper))
 

@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from core.errors import GraphSeamError
 from core.mesh import shell_labels
 from core.postprocess import (PostprocessParams, merge_small_shells, postprocess, postprocess_stages,
-                              threshold_seams)
+                              pre_dst_seams, threshold_seams)
 from core.skeleton import one_edge_thick, seam_eligible
 from tests.core.learning_meshes import uv_cube
 from tests.core.test_cut import grid
@@ -90,7 +90,7 @@ def test_property_raising_threshold_never_adds_seams_before_dst(seed, t1, dt):
     t2 = min(1.0, t1 + dt)
     a, b = threshold_seams(g, p, t1), threshold_seams(g, p, t2)
     assert not (b & ~a).any()
-    s1, s2 = (postprocess(g, p, PostprocessParams(threshold=t, dst=False, min_shell_faces=4)) for t in (t1, t2))
+    s1, s2 = (pre_dst_seams(g, p, PostprocessParams(threshold=t, min_shell_faces=4)) for t in (t1, t2))
     assert not (s2 & ~s1).any()
     for s, cand in ((s1, a), (s2, b)):
         assert not (s & ~cand).any()
