@@ -279,3 +279,33 @@ def test_uv_colours_follow_each_new_map(window):
     assert uv.actor.mapper.scalar_range == pytest.approx((-limit, limit))
     bar = uv.plotter.scalar_bars["log2 r_f"]
     assert bar.GetLookupTable().GetRange() == pytest.approx((-limit, limit))
+
+
+def test_seam_ends_check_box_switches_the_stage(window):
+    doc = window.doc
+    box = window.controls.ends
+    assert box.isChecked() == doc.settings.seam_ends is True
+    box.setChecked(False)
+    assert doc.wait_idle(60000)
+    assert doc.settings.seam_ends is False
+    params = doc.settings.postprocess_params()
+    assert params.max_gap == 0 and params.max_spur == 0
+    assert np.array_equal(doc.seams, pipeline.postprocess(doc.mesh, doc.probabilities, doc.settings))
+    box.setChecked(True)
+    assert doc.wait_idle(60000)
+    assert doc.settings.postprocess_params().max_gap > 0
+    assert np.array_equal(doc.seams, pipeline.postprocess(doc.mesh, doc.probabilities, doc.settings))
+
+
+@pytest.mark.parametrize("dst", [True, False])
+def test_two_step_update_ends_on_exactly_the_postprocess_seams(dst):
+    """The app shows the seams before DST first; its last step is exactly ``core.postprocess.postprocess``."""
+    from tests.core.test_postprocess import noisy_probabilities
+
+    mesh = pipeline.demo_mesh(0)
+    p = noisy_probabilities(mesh, mesh.uv_seams, seed=2)
+    settings = pipeline.SeamSettings(dst=dst)
+    steps = list(pipeline.postprocess_in_two_steps(mesh, p, settings))
+    assert len(steps) == (2 if dst else 1) and steps[-1][1] is True
+    assert all(not final for _, final in steps[:-1])
+    assert np.array_equal(steps[-1][0], pipeline.postprocess(mesh, p, settings))
