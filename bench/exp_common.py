@@ -61,7 +61,7 @@ def load_mh10000(dataset_dir: str | Path = MH10000_DIR) -> dict[str, list]:
     return {s: pairs(load_split(dataset_dir, s)) for s in ("train", "val", "test")}
 
 
-def tuned_config(seam_weight: float = 2.0, dropout: float = 0.2) -> TrainConfig:
+def tuned_config(seam_weight: float = 2.0, dropout: float = 0.2, layers: int = 3) -> TrainConfig:
     """The long-run recipe (``--archs tuned``, docs/experiments.md): GraphSAGE-mean 3 x 64 on the fast default's
     features plus the edge direction, Adam lr 5e-3 falling along a half cosine over the budget, dropout 0.2 before
     each convolution, seam weight 2, the kept epoch chosen by validation F1 (patience off: the schedule and the
@@ -70,12 +70,20 @@ def tuned_config(seam_weight: float = 2.0, dropout: float = 0.2) -> TrainConfig:
     return TrainConfig(
         features=FeatureConfig(vertex=("position_fourier", "normal", "gaussian_curvature"),
                                edge=("dihedral", "length_ratio", "direction")),
-        model=ModelConfig(arch="sage-mean", hidden=64, layers=3, dropout=dropout), lr=5e-3, seam_weight=seam_weight,
+        model=ModelConfig(arch="sage-mean", hidden=64, layers=layers, dropout=dropout), lr=5e-3, seam_weight=seam_weight,
         lr_schedule="cosine", select_by="val_f1", patience=1000)
 
 
+def tuned_deep_config() -> TrainConfig:
+    """The tuned recipe with 6 convolutions instead of 3 (``--archs tuned-deep``): each edge sees seams 6 edges away
+    instead of 3, which is what the tuned model's remaining errors (2-5 edge detours one ring beside a true seam)
+    would need to be told apart."""
+    return tuned_config(layers=6)
+
+
 RECIPES = {"fast": (fast_default, "core.config.fast_default()"),
-           "tuned": (tuned_config, "bench/exp_common.tuned_config()")}
+           "tuned": (tuned_config, "bench/exp_common.tuned_config()"),
+           "tuned-deep": (tuned_deep_config, "bench/exp_common.tuned_deep_config()")}
 """Named training recipes other than the paper's: ``arch -> (config factory, how the tables name it)``."""
 
 

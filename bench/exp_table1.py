@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import replace
 
 import torch
 
@@ -36,7 +37,8 @@ ALL_ARCHS = ("fast", "sage-mean", "gcn", "sage-gcn", "gin", "sage-pool", "gat", 
 SLOW_ARCHS = ("gat", "sage-lstm")
 NAMES = {"gcn": "GCN", "gat": "GAT", "sage-mean": "GraphSAGE mean", "sage-pool": "GraphSAGE pool",
          "sage-gcn": "GraphSAGE gcn", "sage-lstm": "GraphSAGE LSTM", "gin": "GIN", "fast": "fast default",
-         "tuned": "tuned (long-run recipe)", "ensemble": "ensemble of long runs (mean probability)"}
+         "tuned": "tuned (long-run recipe)",
+         "tuned-deep": "tuned, 6 layers", "ensemble": "ensemble of long runs (mean probability)"}
 HEADER = ["model", "train meshes", "budget s", "epochs (best)", "train s", "FPR %", "TPR %", "Acc %", "F1 %",
           "TPR % @ FPR<=0.04%", "val thr", "FPR % @val thr", "TPR % @val thr", "Acc % @val thr", "dist BPP",
           "dist APP", "shells BPP", "shells APP", "min shell APP", "flips APP"]
@@ -74,6 +76,7 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
         det_thr = detection(test, probs, thr)
         bpp, app, _ = bpp_app(test, probs, params)
         det_ends = ends_detection(test, probs, params)
+        det_ends_thr = ends_detection(test, probs, replace(params, threshold=thr))
         data["rows"][arch] = {"facts": facts, "detection": det, "bpp": bpp, "app": app, "budget": b,
                               "beats_paper": beats_paper(det), "val_threshold": thr,
                               "features": model.features.to_dict(), "lr": model.metadata["train_config"]["lr"],
@@ -81,6 +84,8 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
                               "detection_at_val_threshold": det_thr,
                               "beats_paper_at_val_threshold": beats_paper(det_thr),
                               "detection_with_ends": det_ends, "beats_paper_with_ends": beats_paper(det_ends),
+                              "detection_with_ends_at_val_threshold": det_ends_thr,
+                              "beats_paper_with_ends_at_val_threshold": beats_paper(det_ends_thr),
                               "eval_seconds": time.perf_counter() - t}
         chosen = (val_params or {}).get(f"{model_prefix}_{arch}")
         if chosen is not None:
@@ -128,6 +133,10 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
     out.append("- The same for the thresholded seams after the seam-ends stage alone (a post-processing rule, not "
                "the network: the paper's figures are the network's): "
                + (f"MET by {', '.join(NAMES[a] for a in best_ends)}." if best_ends else "MISSED by every row."))
+    best_ends_thr = [a for a, r in data["rows"].items() if r.get("beats_paper_with_ends_at_val_threshold")]
+    out.append("- The same, thresholded at the validation threshold, then the seam-ends stage alone: "
+               + (f"MET by {', '.join(NAMES[a] for a in best_ends_thr)}." if best_ends_thr
+                  else "MISSED by every row."))
     if "fast" in data["rows"]:
         d = data["rows"]["fast"]["detection"]
         out.append(f"- Fast default: FPR {pct(d['fpr'], 3)} %, TPR {pct(d['tpr'])} %, accuracy "
@@ -231,14 +240,17 @@ def main() -> None:
                  [[NAMES[a], pct(r["app"]["detection"]["fpr"], 3), pct(r["app"]["detection"]["tpr"]),
                    pct(r["app"]["detection"]["accuracy"]), pct(r["app"]["detection"]["f1"])]
                   for a, r in data["rows"].items()]), "",
-        "The thresholded seams (threshold 0.5) after the seam-ends stage alone (`core.seam_ends`: gaps of up to "
-        f"{params.max_gap} edges between open seam ends closed when their geometric-mean probability is at least "
-        f"{params.gap_min_probability}, stubs of up to {params.max_spur} edges below mean probability "
-        f"{params.spur_max_probability} pruned; no skeleton, merge or DST), against the artist's:", "",
-        md_table(["model", "FPR %", "TPR %", "Acc %", "F1 %"],
-                 [[NAMES[a], pct(r["detection_with_ends"]["fpr"], 3), pct(r["detection_with_ends"]["tpr"]),
-                   pct(r["detection_with_ends"]["accuracy"]), pct(r["detection_with_ends"]["f1"])]
-                  for a, r in data["rows"].items()]), "",
+        "The thresholded seams (at 0.5, and at the validation threshold 'val thr') after the seam-ends stage alone "
+        f"(`core.seam_ends`: gaps of up to {params.max_gap} edges between open seam ends closed when their "
+        f"geometric-mean probability is at least {params.gap_min_probability}, stubs of up to {params.max_spur} "
+        f"edges below mean probability {params.spur_max_probability} pruned; no skeleton, merge or DST), against "
+        "the artist's:", "",
+        md_table(["model", "threshold", "FPR %", "TPR %", "Acc %", "F1 %"],
+                 [[NAMES[a], label, pct(d["fpr"], 3), pct(d["tpr"]), pct(d["accuracy"]), pct(d["f1"])]
+                  for a, r in data["rows"].items()
+                  for label, d in (("0.5", r["detection_with_ends"]),
+                                   (f"{r['val_threshold']:.3f} (val)", r["detection_with_ends_at_val_threshold"]))]),
+        "",
         f"Paper's best (GraphSAGE-LSTM on CG10000): FPR {pct(PAPER_BEST['fpr'])} %, TPR {pct(PAPER_BEST['tpr'])} %, "
         f"accuracy {pct(PAPER_BEST['accuracy'])} %.", "",
         "## Targets", "", *targets_text(data, params), "",

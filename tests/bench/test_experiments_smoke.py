@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -67,12 +68,13 @@ def test_table1_rows_and_columns(cubes):
         det = data["rows"][arch]["detection"]
         assert 0.0 <= det["fpr"] <= 1.0 and 0.0 <= det["tpr"] <= 1.0
         assert data["rows"][arch]["app"]["flips"] == 0
-        ends = data["rows"][arch]["detection_with_ends"]
-        assert 0.0 <= ends["fpr"] <= 1.0 and 0.0 <= ends["tpr"] <= 1.0
+        for key in ("detection_with_ends", "detection_with_ends_at_val_threshold"):
+            ends = data["rows"][arch][key]
+            assert 0.0 <= ends["fpr"] <= 1.0 and 0.0 <= ends["tpr"] <= 1.0
     # The artist's cube seams: 6 square charts, no distortion to speak of.
     assert data["artist"]["shells"] == 6.0 and data["artist"]["area_distortion"] < 1e-3
     lines = exp_table1.targets_text(data, exp_table1.PostprocessParams())
-    assert len(lines) == 5 and all("MISSED" in x or "MET" in x for x in lines[:3])
+    assert len(lines) == 6 and all("MISSED" in x or "MET" in x for x in lines[:4])
 
 
 def test_ensemble_row_averages_its_members(cubes, tiny_model):
@@ -154,6 +156,9 @@ def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
     assert v["tuned"] == exp_common.tuned_config(seam_weight=10.0, dropout=0.0)
     # One table of named recipes: config_for builds them, recipe_name names them (never as the paper's settings).
     assert exp_common.config_for("tuned", 60.0).lr_schedule == "cosine"
+    deep = exp_common.config_for("tuned-deep", 60.0)
+    assert deep.model.layers == 6 and replace(deep, model=replace(deep.model, layers=3)) == \
+        exp_common.config_for("tuned", 60.0)
     assert [exp_common.recipe_name(a) for a in ("fast", "tuned", "gin")] == [
         "core.config.fast_default()", "bench/exp_common.tuned_config()", "the paper settings"]
     assert "direction" not in v["base"].features.edge and "direction" in v["+direction"].features.edge
