@@ -70,8 +70,8 @@ def tuned_config(seam_weight: float = 2.0, dropout: float = 0.2, layers: int = 3
     return TrainConfig(
         features=FeatureConfig(vertex=("position_fourier", "normal", "gaussian_curvature"),
                                edge=("dihedral", "length_ratio", "direction")),
-        model=ModelConfig(arch="sage-mean", hidden=64, layers=layers, dropout=dropout), lr=5e-3, seam_weight=seam_weight,
-        lr_schedule="cosine", select_by="val_f1", patience=1000)
+        model=ModelConfig(arch="sage-mean", hidden=64, layers=layers, dropout=dropout), lr=5e-3,
+        seam_weight=seam_weight, lr_schedule="cosine", select_by="val_f1", patience=1000)
 
 
 def tuned_deep_config() -> TrainConfig:

@@ -1,7 +1,7 @@
 """Post-processing parameters chosen on MH10000's *validation* bodies (never the test bodies) for a trained model:
 a small grid over threshold, skeleton distance, the seam-ends stage (``core.seam_ends``: close short gaps, prune
-stubs; on or off) and the DST mode (keep the seams and only add links, or let DST replace seams), with shells, smallest shell and area distortion of the final
-unwrap, beside the artist's seams through the same unwrap.
+stubs; on or off) and the DST mode (keep the seams and only add links, or let DST replace seams), with shells,
+smallest shell and area distortion of the final unwrap, beside the artist's seams through the same unwrap.
 
 Usage::
 
@@ -80,6 +80,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--model", default="long_fast")
+    ap.add_argument("--name", default="exp_pp_sweep", help="results file name (bench/results/NAME.md and .json)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     t0 = time.perf_counter()
@@ -87,20 +88,20 @@ def main() -> None:
     model = load_model(MODELS_DIR / args.model)
     rows, data = sweep(val, probabilities(model, val))
     art = artist_figures(val)
-    rows.append(["artist seams", "", "", num(art["area_distortion"]), num(art["shells"], 1), art["min_shell"],
+    rows.append(["artist seams", "", "", "", num(art["area_distortion"]), num(art["shells"], 1), art["min_shell"],
                  art["small_shells"]])
     wall = time.perf_counter() - t0
     text = "\n".join(["# Post-processing parameters on the validation bodies", "", f"Machine: {machine_note()}", "",
                       f"Model: bench/data/exp_models/{args.model}; the {len(val)} MH10000 validation bodies; other "
                       "parameters at their defaults (min shell 25 faces, DST on; DST 'keep' only adds links between "
                       "the seams, 'replace' may re-route them; seam ends 'on' closes gaps of up to 2 edges and "
-                      "prunes stubs of up to 2 edges below mean probability 0.95, 'off' skips the stage); unwrap quality 'final'. Means "
-                      "over the bodies (min shell: smallest; shells < 25: total).", "",
+                      "prunes stubs of up to 2 edges below mean probability 0.95, 'off' skips the stage); unwrap "
+                      "quality 'final'. Means over the bodies (min shell: smallest; shells < 25: total).", "",
                       md_table(HEADER, rows), "",
                       f"Chosen for the test bodies (bench/exp_table1.py): {_chosen(data, art)}.", "",
                       f"Whole run: {wall:.0f} s.", ""])
     data.update({"artist": art, "machine": machine_note(), "wall_seconds": wall, "model": args.model})
-    write_result("exp_pp_sweep", text, data)
+    write_result(args.name, text, data)
 
 
 if __name__ == "__main__":

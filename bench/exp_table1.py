@@ -155,7 +155,7 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
             v = r["app_val_params"]
             within = abs(v["shells"] - art["shells"]) <= 0.2 * art["shells"]
             out.append(f"- {NAMES[arch]} after post-processing with the parameters chosen on the validation bodies "
-                       f"(bench/results/exp_pp_sweep.md: threshold {v['params']['threshold']}, skeleton distance "
+                       f"(bench/exp_pp_sweep.py: threshold {v['params']['threshold']}, skeleton distance "
                        f"{v['params']['skeleton_distance']}, seam ends "
                        f"{'on' if v['params'].get('max_gap', 0) or v['params'].get('max_spur', 0) else 'off'}, DST "
                        f"{'keeping' if v['params'].get('dst_keep_seams', True) else 'replacing'} seams): "
@@ -167,9 +167,16 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
     return out
 
 
-def swept_params(results_dir=RESULTS) -> dict:
-    """``{model name: parameters}`` chosen on the validation bodies by bench/exp_pp_sweep.py, if it has run."""
-    path = results_dir / "exp_pp_sweep.json"
+def swept_params(results_dir=RESULTS, names=("exp_pp_sweep",)) -> dict:
+    """``{model name: parameters}`` chosen on the validation bodies by the bench/exp_pp_sweep.py runs written as
+    ``bench/results/NAME.json``, for those that have run."""
+    out = {}
+    for name in names:
+        out.update(_swept(results_dir / f"{name}.json"))
+    return out
+
+
+def _swept(path) -> dict:
     if not path.exists():
         return {}
     sweep = json.loads(path.read_text())
@@ -193,6 +200,9 @@ def main() -> None:
     ap.add_argument("--ensemble", help="comma-separated cached model names (bench/data/exp_models/NAME) for an extra "
                                        "row averaging their probabilities")
     ap.add_argument("--seed", type=int, default=0, help="training seed (TrainConfig.seed) of the rows trained here")
+    ap.add_argument("--sweeps", default="exp_pp_sweep",
+                    help="comma-separated bench/exp_pp_sweep.py results (NAME of bench/results/NAME.json) whose "
+                         "validation-chosen parameters are applied to their model's row")
     args = ap.parse_args()
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
@@ -201,7 +211,7 @@ def main() -> None:
     params = PostprocessParams()
     rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, args.train, params,
                             retrain=args.retrain, model_prefix=args.model_prefix,
-                            eval_only=args.eval_only, val_params=swept_params(),
+                            eval_only=args.eval_only, val_params=swept_params(names=args.sweeps.split(",")),
                             ensemble=[load_model(MODELS_DIR / n) for n in args.ensemble.split(",")]
                             if args.ensemble else None, seed=args.seed)
     test = splits["test"]

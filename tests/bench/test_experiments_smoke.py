@@ -149,6 +149,20 @@ def test_pp_sweep_choice_respects_shells_and_small_shells():
     assert best.max_spur == PostprocessParams().max_spur > 0
 
 
+def test_table1_takes_the_validation_choice_of_each_sweep(tmp_path):
+    import json
+    fig = lambda d, shells: {"area_distortion": d, "shells": shells, "min_shell": 30,  # noqa: E731
+                             "small_shells": 0, "flips": 0}
+    (tmp_path / "a.json").write_text(json.dumps({"model": "m1", "artist": fig(0.1, 9.0),
+                                                 "0.3/0/keep/on": fig(0.08, 9.0), "0.5/3/keep/on": fig(0.09, 9.0)}))
+    (tmp_path / "b.json").write_text(json.dumps({"model": "m2", "artist": fig(0.1, 9.0), "0.7/2/replace/off":
+                                                 fig(0.05, 9.0), "0.5/3/keep/on": fig(0.06, 9.0)}))
+    chosen = exp_table1.swept_params(tmp_path, names=("a", "b", "missing"))
+    assert sorted(chosen) == ["m1", "m2"]
+    assert (chosen["m1"].threshold, chosen["m1"].skeleton_distance) == (0.3, 0)
+    assert (chosen["m2"].threshold, chosen["m2"].dst_keep_seams, chosen["m2"].max_gap) == (0.7, False, 0)
+
+
 def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
     v = exp_recipe.variants()
     assert list(v)[:4] == ["base", "+direction", "+cosine", "tuned"]
