@@ -35,6 +35,9 @@ from tables import RESULTS, machine_line, write_table  # noqa: E402
 BENCH_DATA = ROOT / "bench" / "data"
 MH10000_DIR = BENCH_DATA / "mh10000"
 MODELS_DIR = BENCH_DATA / "exp_models"
+KEPT_MODELS_DIR = ROOT / "bench" / "models"
+"""The few experiment models committed with the repository (each a couple of hundred KB) so that the tables built on
+them can be re-evaluated without training again; ``model_folder`` looks here after ``MODELS_DIR``."""
 SHARED_DATA = ROOT.parent / "shared" / "data"
 
 # The paper's best seam detection (GraphSAGE-LSTM on CG10000, Table 1), as fractions.
@@ -109,18 +112,29 @@ def train_timed(train_set, val_set, config: TrainConfig) -> tuple[object, dict]:
                           "train_meshes": len(train_set), "val_meshes": len(val_set)}
 
 
+def model_folder(name: str, models_dir: Path = MODELS_DIR) -> Path:
+    """The folder of the experiment model ``name``: ``models_dir/name`` (bench/data/exp_models, git-ignored, where the
+    scripts save what they train) when it holds a model, else the committed ``bench/models/name`` when that does,
+    else ``models_dir/name`` (so that a missing model is reported under the folder it would be trained into)."""
+    for folder in (Path(models_dir) / name, KEPT_MODELS_DIR / name):
+        if (folder / "model.json").is_file():
+            return folder
+    return Path(models_dir) / name
+
+
 def cached_model(name: str, train_set, val_set, config: TrainConfig, retrain: bool = False,
                  models_dir: Path | None = MODELS_DIR, any_config: bool = False):
     """Train (or load a model this script trained before with the same config) and keep it in ``models_dir``.
     ``any_config``: load the cached model even if its training config differs from ``config`` (e.g. after
     ``fast_default()`` changed); its own config is in its metadata."""
-    folder = None if models_dir is None else Path(models_dir) / name
-    if folder is not None and not retrain and (folder / "model.json").is_file():
-        model = load_model(folder)
+    found = None if models_dir is None else model_folder(name, models_dir)
+    if found is not None and not retrain and (found / "model.json").is_file():
+        model = load_model(found)
         facts = model.metadata.get("exp_facts")
         if facts and (any_config or model.metadata.get("train_config") == config.to_dict()):
             return model, dict(facts, cached=True)
     model, facts = train_timed(train_set, val_set, config)
+    folder = None if models_dir is None else Path(models_dir) / name
     if folder is not None:
         model.metadata["exp_facts"] = facts
         save_model(folder, model)

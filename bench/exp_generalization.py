@@ -20,8 +20,8 @@ import warnings
 import numpy as np
 import torch
 
-from exp_common import (MH10000_DIR, MODELS_DIR, SHARED_DATA, cached_model, config_for, load_mh10000,
-                        machine_note, md_table, pct, write_result)
+from exp_common import (MH10000_DIR, ROOT, SHARED_DATA, cached_model, config_for, load_mh10000, machine_note, md_table,
+                        model_folder, pct, write_result)
 
 from core.checkpoint import load_model
 from core.metrics import confusion, rates, tolerant_f1
@@ -110,7 +110,7 @@ def main() -> None:
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
     splits = load_mh10000(args.data)
-    folder = MODELS_DIR / (args.model or f"table1_{args.arch}")
+    folder = model_folder(args.model or f"table1_{args.arch}")
     if (folder / "model.json").is_file():
         model = load_model(folder)
         facts = model.metadata["exp_facts"]
@@ -129,7 +129,7 @@ def main() -> None:
         "# Generalization: trained on MakeHuman bodies, tested on proxies and other files", "",
         f"Machine: {machine_note()}", "",
         f"Model: `{model.config.arch}` trained on {facts['train_meshes']} MH10000 training bodies (10000 faces each; "
-        f"{facts['epochs']} epochs, {facts['train_seconds']:.0f} s; bench/data/exp_models/{folder.name}). "
+        f"{facts['epochs']} epochs, {facts['train_seconds']:.0f} s; {folder.relative_to(ROOT)}). "
         "Threshold 0.5; post-processed = `core.postprocess` with "
         f"{params.to_dict()}. Tolerant F1: k = {K:g} mean edge lengths (of the file itself), "
         "shared/docs/metrics.md. The proxies reuse the hm08 UV layout on a different tessellation (26-28k "

@@ -24,9 +24,8 @@ import torch
 
 import exp_pp_sweep
 from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, Ensemble, artist_figures, beats_paper, best_f1_threshold,
-                        bpp_app, cached_model,
-                        config_for, detection, load_mh10000, machine_note, md_table, num, pct, probabilities,
-                        write_result)
+                        bpp_app, cached_model, config_for, detection, load_mh10000, machine_note, md_table,
+                        model_folder, num, pct, probabilities, write_result)
 
 from core.checkpoint import load_model
 from core.metrics import confusion, rates, summed
@@ -212,7 +211,7 @@ def main() -> None:
     rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, args.train, params,
                             retrain=args.retrain, model_prefix=args.model_prefix,
                             eval_only=args.eval_only, val_params=swept_params(names=args.sweeps.split(",")),
-                            ensemble=[load_model(MODELS_DIR / n) for n in args.ensemble.split(",")]
+                            ensemble=[load_model(model_folder(n)) for n in args.ensemble.split(",")]
                             if args.ensemble else None, seed=args.seed)
     test = splits["test"]
     n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))

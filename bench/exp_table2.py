@@ -28,7 +28,7 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from exp_common import (MH10000_DIR, MODELS_DIR, RESULTS, UV_OPTIONS, load_mh10000, machine_note, md_table, num,
+from exp_common import (MH10000_DIR, RESULTS, UV_OPTIONS, load_mh10000, machine_note, md_table, model_folder, num,
                         probabilities, uv_figures, write_result)
 
 from core.checkpoint import load_model
@@ -130,7 +130,7 @@ def main() -> None:
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
     name = args.model or f"table1_{args.arch or best_arch()}"
-    model = load_model(MODELS_DIR / name)
+    model = load_model(model_folder(name))
     facts = model.metadata.get("exp_facts", {})
     test = load_mh10000(args.data)["test"]
     probs = probabilities(model, test)

@@ -207,3 +207,17 @@ def test_seam_ends_error_structure_counts_a_known_gap_and_stub(cubes, tiny_model
         st = data[split]["structure"]
         assert st["fn_between"] <= st["fn_touch"] <= st["fn"] and st["fp_stub"] <= st["fp_dead_end"] <= st["fp"]
         assert all(v.get("flips", 0) == 0 for v in data[split]["variants"].values())
+
+
+def test_kept_experiment_models_are_found_after_the_cache_and_load(tmp_path):
+    from core.checkpoint import load_model
+    # An empty cache falls back to the committed models; a model in the cache wins over them.
+    folder = exp_common.model_folder("x48_tuned-deep", tmp_path)
+    assert folder == exp_common.KEPT_MODELS_DIR / "x48_tuned-deep"
+    model = load_model(folder)
+    assert (model.config.layers, model.config.arch) == (6, "sage-mean")
+    assert "direction" in model.features.edge
+    assert exp_common.model_folder("no-such-model", tmp_path) == tmp_path / "no-such-model"
+    (tmp_path / "x48_tuned").mkdir()
+    (tmp_path / "x48_tuned" / "model.json").write_text("{}")
+    assert exp_common.model_folder("x48_tuned", tmp_path) == tmp_path / "x48_tuned"
