@@ -127,17 +127,17 @@ def cached_model(name: str, train_set, val_set, config: TrainConfig, retrain: bo
     """Train (or load a model this script trained before with the same config) and keep it in ``models_dir``.
     ``any_config``: load the cached model even if its training config differs from ``config`` (e.g. after
     ``fast_default()`` changed); its own config is in its metadata."""
-    found = None if models_dir is None else model_folder(name, models_dir)
-    if found is not None and not retrain and (found / "model.json").is_file():
-        model = load_model(found)
-        facts = model.metadata.get("exp_facts")
-        if facts and (any_config or model.metadata.get("train_config") == config.to_dict()):
-            return model, dict(facts, cached=True)
+    if models_dir is not None and not retrain:
+        found = model_folder(name, models_dir)
+        if (found / "model.json").is_file():
+            model = load_model(found)
+            facts = model.metadata.get("exp_facts")
+            if facts and (any_config or model.metadata.get("train_config") == config.to_dict()):
+                return model, dict(facts, cached=True)
     model, facts = train_timed(train_set, val_set, config)
-    folder = None if models_dir is None else Path(models_dir) / name
-    if folder is not None:
+    if models_dir is not None:
         model.metadata["exp_facts"] = facts
-        save_model(folder, model)
+        save_model(Path(models_dir) / name, model)
     return model, dict(facts, cached=False)
 
 

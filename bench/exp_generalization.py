@@ -104,7 +104,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--arch", default="fast", help="Table 1 model (trained here with a budget if not cached)")
-    ap.add_argument("--model", help="a model folder name under bench/data/exp_models (default: table1_ARCH)")
+    ap.add_argument("--model", help="a model folder name under bench/data/exp_models, else bench/models "
+                                         "(default: table1_ARCH)")
     ap.add_argument("--budget", type=float, default=150.0, help="training seconds when no Table 1 model exists")
     args = ap.parse_args()
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores

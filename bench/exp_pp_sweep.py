@@ -85,15 +85,15 @@ def main() -> None:
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     val = load_mh10000(args.data)["val"]
-    model = load_model(model_folder(args.model))
+    folder = model_folder(args.model)
+    model = load_model(folder)
     rows, data = sweep(val, probabilities(model, val))
     art = artist_figures(val)
     rows.append(["artist seams", "", "", "", num(art["area_distortion"]), num(art["shells"], 1), art["min_shell"],
                  art["small_shells"]])
     wall = time.perf_counter() - t0
     text = "\n".join(["# Post-processing parameters on the validation bodies", "", f"Machine: {machine_note()}", "",
-                      f"Model: {model_folder(args.model).relative_to(ROOT)}; the {len(val)} MH10000 validation "
-                      "bodies; other "
+                      f"Model: {folder.relative_to(ROOT)}; the {len(val)} MH10000 validation bodies; other "
                       "parameters at their defaults (min shell 25 faces, DST on; DST 'keep' only adds links between "
                       "the seams, 'replace' may re-route them; seam ends 'on' closes gaps of up to 2 edges and "
                       "prunes stubs of up to 2 edges below mean probability 0.95, 'off' skips the stage); unwrap "

@@ -148,14 +148,14 @@ def main() -> None:
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     splits = load_mh10000(args.data)
-    model = load_model(model_folder(args.model))
+    folder = model_folder(args.model)
+    model = load_model(folder)
     structure_rows, variant_rows, data = run(splits, model)
     wall = time.perf_counter() - t0
     p = PostprocessParams()
     text = "\n".join([
         "# The seam-ends stage on MH10000", "", f"Machine: {machine_note()}", "",
-        f"Model: {model_folder(args.model).relative_to(ROOT)}; its predictions on the 3 validation and the 3 test "
-        "bodies "
+        f"Model: {folder.relative_to(ROOT)}; its predictions on the 3 validation and the 3 test bodies "
         f"(10000 faces each). Stage settings: gaps of up to {p.max_gap} edges closed at geometric-mean probability "
         f">= {p.gap_min_probability}, stubs of up to {p.max_spur} edges pruned below mean probability "
         f"{p.spur_max_probability} (chosen on the validation rows). Other post-processing parameters at their "

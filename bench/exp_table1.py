@@ -120,22 +120,18 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
     """Met/missed lines for the issue's targets."""
     art = data["artist"]
     out = []
-    best = [a for a, r in data["rows"].items() if r["beats_paper"]]
-    out.append(f"- Beat the paper's best detection (FPR <= {pct(PAPER_BEST['fpr'], 2)} %, TPR >= "
-               f"{pct(PAPER_BEST['tpr'])} %, accuracy >= {pct(PAPER_BEST['accuracy'])} %) at threshold 0.5: "
-               + (f"MET by {', '.join(NAMES[a] for a in best)}." if best else "MISSED by every row."))
-    best_thr = [a for a, r in data["rows"].items() if r["beats_paper_at_val_threshold"]]
-    out.append("- The same at the threshold of best validation F1 (chosen on the validation bodies, applied unchanged "
-               "to the test bodies): " + (f"MET by {', '.join(NAMES[a] for a in best_thr)}." if best_thr
-                                         else "MISSED by every row."))
-    best_ends = [a for a, r in data["rows"].items() if r.get("beats_paper_with_ends")]
-    out.append("- The same for the thresholded seams after the seam-ends stage alone (a post-processing rule, not "
-               "the network: the paper's figures are the network's): "
-               + (f"MET by {', '.join(NAMES[a] for a in best_ends)}." if best_ends else "MISSED by every row."))
-    best_ends_thr = [a for a, r in data["rows"].items() if r.get("beats_paper_with_ends_at_val_threshold")]
-    out.append("- The same, thresholded at the validation threshold, then the seam-ends stage alone: "
-               + (f"MET by {', '.join(NAMES[a] for a in best_ends_thr)}." if best_ends_thr
-                  else "MISSED by every row."))
+    detection_targets = (
+        ("beats_paper", f"- Beat the paper's best detection (FPR <= {pct(PAPER_BEST['fpr'], 2)} %, TPR >= "
+                        f"{pct(PAPER_BEST['tpr'])} %, accuracy >= {pct(PAPER_BEST['accuracy'])} %) at threshold 0.5: "),
+        ("beats_paper_at_val_threshold", "- The same at the threshold of best validation F1 (chosen on the validation "
+                                         "bodies, applied unchanged to the test bodies): "),
+        ("beats_paper_with_ends", "- The same for the thresholded seams after the seam-ends stage alone (a "
+                                  "post-processing rule, not the network: the paper's figures are the network's): "),
+        ("beats_paper_with_ends_at_val_threshold", "- The same, thresholded at the validation threshold, then the "
+                                                   "seam-ends stage alone: "))
+    for key, text in detection_targets:
+        met = [NAMES[a] for a, r in data["rows"].items() if r[key]]
+        out.append(text + (f"MET by {', '.join(met)}." if met else "MISSED by every row."))
     if "fast" in data["rows"]:
         d = data["rows"]["fast"]["detection"]
         out.append(f"- Fast default: FPR {pct(d['fpr'], 3)} %, TPR {pct(d['tpr'])} %, accuracy "
@@ -196,8 +192,8 @@ def main() -> None:
                     help="use the cached models even where their training config differs from today's")
     ap.add_argument("--name", default="exp_table1", help="results file name (bench/results/NAME.md)")
     ap.add_argument("--model-prefix", default="table1", help="models are cached as bench/data/exp_models/PREFIX_ARCH")
-    ap.add_argument("--ensemble", help="comma-separated cached model names (bench/data/exp_models/NAME) for an extra "
-                                       "row averaging their probabilities")
+    ap.add_argument("--ensemble", help="comma-separated model names (bench/data/exp_models/NAME, else "
+                                       "bench/models/NAME) for an extra row averaging their probabilities")
     ap.add_argument("--seed", type=int, default=0, help="training seed (TrainConfig.seed) of the rows trained here")
     ap.add_argument("--sweeps", default="exp_pp_sweep",
                     help="comma-separated bench/exp_pp_sweep.py results (NAME of bench/results/NAME.json) whose "

@@ -125,7 +125,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--arch", help="Table 1 model to use (default: the best by test F1)")
-    ap.add_argument("--model", help="a model folder name under bench/data/exp_models (overrides --arch)")
+    ap.add_argument("--model", help="a model folder name under bench/data/exp_models, else bench/models "
+                                         "(overrides --arch)")
     args = ap.parse_args()
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()

@@ -221,3 +221,18 @@ def test_kept_experiment_models_are_found_after_the_cache_and_load(tmp_path):
     (tmp_path / "x48_tuned").mkdir()
     (tmp_path / "x48_tuned" / "model.json").write_text("{}")
     assert exp_common.model_folder("x48_tuned", tmp_path) == tmp_path / "x48_tuned"
+
+
+def test_cached_model_trains_once_then_loads_until_retrain(cubes, tmp_path):
+    config = exp_common.config_for("gcn", None, max_epochs=1)
+    train_set, val_set = cubes[:2], cubes[2:3]
+    _, first = exp_common.cached_model("m", train_set, val_set, config, models_dir=tmp_path)
+    assert first["cached"] is False and (tmp_path / "m" / "model.json").is_file()
+    _, again = exp_common.cached_model("m", train_set, val_set, config, models_dir=tmp_path)
+    assert again["cached"] is True and again["epochs"] == first["epochs"]
+    _, forced = exp_common.cached_model("m", train_set, val_set, config, models_dir=tmp_path, retrain=True)
+    assert forced["cached"] is False
+    # Another config is trained afresh, unless any_config asks for the cached model as it is.
+    other = exp_common.config_for("gin", None, max_epochs=1)
+    assert exp_common.cached_model("m", train_set, val_set, other, models_dir=tmp_path, any_config=True)[1]["cached"]
+    assert exp_common.cached_model("m", train_set, val_set, other, models_dir=tmp_path)[1]["cached"] is False
