@@ -27,9 +27,9 @@ from core.checkpoint import load_model, save_model  # noqa: E402
 from core.config import FeatureConfig, ModelConfig, TrainConfig, fast_default, paper_default  # noqa: E402
 from core.metrics import best_tpr_at_fpr, confusion, rates, roc_points, summed  # noqa: E402
 from core.postprocess import PostprocessParams, postprocess_stages  # noqa: E402
+from core.pp_tuning import FIGURE_OPTIONS, mean_figures, uv_figures  # noqa: E402,F401  (the experiment scripts use them from here)
 from core.predict import predict  # noqa: E402
 from core.training import train  # noqa: E402
-from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
 
 from tables import RESULTS, machine_line, write_table  # noqa: E402
 BENCH_DATA = ROOT / "bench" / "data"
@@ -43,9 +43,9 @@ SHARED_DATA = ROOT.parent / "shared" / "data"
 # The paper's best seam detection (GraphSAGE-LSTM on CG10000, Table 1), as fractions.
 PAPER_BEST = {"fpr": 0.0004, "tpr": 0.9856, "accuracy": 0.9990}
 
-# UV options used for every distortion figure in these experiments: SLIM-refined, not packed (the figures are
-# per-shell scaled, so packing does not change them).
-UV_OPTIONS = UnwrapOptions(quality="final", pack=False)
+# UV options used for every distortion figure in these experiments (core.pp_tuning's): SLIM-refined, not packed
+# (the figures are per-shell scaled, so packing does not change them).
+UV_OPTIONS = FIGURE_OPTIONS
 
 
 def machine_note() -> str:
@@ -84,9 +84,23 @@ def tuned_deep_config() -> TrainConfig:
     return tuned_config(layers=6)
 
 
+def tuned_deep_finetune_config(seam_weight: float = 2.0) -> TrainConfig:
+    """The 6-layer recipe for continuing a trained 6-layer model (``--archs tuned-deep-ft --init MODEL``): a second
+    half cosine from lr 2e-3 (two fifths of the first run's peak, so the start does not undo what the first run
+    learned). ``seam_weight`` 1 (``tuned-deep-ft-w1``) weighs both classes alike, which moves the 0.5 threshold
+    towards fewer false seams."""
+    return replace(tuned_config(layers=6, seam_weight=seam_weight), lr=2e-3)
+
+
+def tuned_deep_finetune_w1_config() -> TrainConfig:
+    return tuned_deep_finetune_config(seam_weight=1.0)
+
+
 RECIPES = {"fast": (fast_default, "core.config.fast_default()"),
            "tuned": (tuned_config, "bench/exp_common.tuned_config()"),
-           "tuned-deep": (tuned_deep_config, "bench/exp_common.tuned_deep_config()")}
+           "tuned-deep": (tuned_deep_config, "bench/exp_common.tuned_deep_config()"),
+           "tuned-deep-ft": (tuned_deep_finetune_config, "bench/exp_common.tuned_deep_finetune_config()"),
+           "tuned-deep-ft-w1": (tuned_deep_finetune_w1_config, "bench/exp_common.tuned_deep_finetune_w1_config()")}
 """Named training recipes other than the paper's: ``arch -> (config factory, how the tables name it)``."""
 
 
@@ -102,10 +116,11 @@ def recipe_name(arch: str) -> str:
     return RECIPES[arch][1] if arch in RECIPES else "the paper settings"
 
 
-def train_timed(train_set, val_set, config: TrainConfig) -> tuple[object, dict]:
-    """Train; returns ``(model, facts)`` with epochs run, best epoch, stop reason and train seconds."""
+def train_timed(train_set, val_set, config: TrainConfig, initial=None) -> tuple[object, dict]:
+    """Train (from ``initial``'s weights when given, ``core.training.train``); returns ``(model, facts)`` with epochs
+    run, best epoch, stop reason and train seconds."""
     t = time.perf_counter()
-    result = train(train_set, val_set, config)
+    result = train(train_set, val_set, config, initial=initial)
     seconds = time.perf_counter() - t
     return result.model, {"epochs": len(result.history), "best_epoch": result.best_epoch,
                           "stop_reason": result.stop_reason, "train_seconds": seconds,
@@ -123,8 +138,9 @@ def model_folder(name: str, models_dir: Path = MODELS_DIR) -> Path:
 
 
 def cached_model(name: str, train_set, val_set, config: TrainConfig, retrain: bool = False,
-                 models_dir: Path | None = MODELS_DIR, any_config: bool = False):
+                 models_dir: Path | None = MODELS_DIR, any_config: bool = False, initial=None):
     """Train (or load a model this script trained before with the same config) and keep it in ``models_dir``.
+    ``initial``: a model whose weights the training starts from (only when training).
     ``any_config``: load the cached model even if its training config differs from ``config`` (e.g. after
     ``fast_default()`` changed); its own config is in its metadata."""
     if models_dir is not None and not retrain:
@@ -134,7 +150,7 @@ def cached_model(name: str, train_set, val_set, config: TrainConfig, retrain: bo
             facts = model.metadata.get("exp_facts")
             if facts and (any_config or model.metadata.get("train_config") == config.to_dict()):
                 return model, dict(facts, cached=True)
-    model, facts = train_timed(train_set, val_set, config)
+    model, facts = train_timed(train_set, val_set, config, initial=initial)
     if models_dir is not None:
         model.metadata["exp_facts"] = facts
         save_model(Path(models_dir) / name, model)
@@ -198,25 +214,6 @@ def best_f1_threshold(truth_list, probs_list) -> float:
 def beats_paper(r: dict) -> bool:
     """FPR no higher, TPR and accuracy no lower than the paper's best (fractions)."""
     return r["fpr"] <= PAPER_BEST["fpr"] and r["tpr"] >= PAPER_BEST["tpr"] and r["accuracy"] >= PAPER_BEST["accuracy"]
-
-
-def uv_figures(mesh, seams: np.ndarray, min_shell_faces: int, options: UnwrapOptions = UV_OPTIONS) -> dict:
-    """Area distortion, shells, smallest shell, shells below ``min_shell_faces`` and flips of ``unwrap``."""
-    res = unwrap(mesh, seams, options)
-    sizes = np.bincount(res.shell_of_face)
-    return {"area_distortion": float(res.report["area_distortion"]), "shells": int(res.report["shells"]),
-            "min_shell": int(sizes.min()), "small_shells": int((sizes < max(min_shell_faces, 1)).sum()),
-            "flips": int(res.report["flips"]), "added_cuts": int(res.report["added_cut_edges"]),
-            "seconds": float(res.report["seconds"]["total"])}
-
-
-def mean_figures(rows: list[dict]) -> dict:
-    """Mean of distortion and shell count, min of smallest shell, sums of small shells and flips over meshes."""
-    return {"area_distortion": float(np.mean([r["area_distortion"] for r in rows])),
-            "shells": float(np.mean([r["shells"] for r in rows])),
-            "min_shell": int(min(r["min_shell"] for r in rows)),
-            "small_shells": int(sum(r["small_shells"] for r in rows)),
-            "flips": int(sum(r["flips"] for r in rows))}
 
 
 def bpp_app(test_set, probs, params: PostprocessParams = PostprocessParams()) -> tuple[dict, dict, list]:

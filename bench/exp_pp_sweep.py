@@ -1,7 +1,8 @@
 """Post-processing parameters chosen on MH10000's *validation* bodies (never the test bodies) for a trained model:
 a small grid over threshold, skeleton distance, the seam-ends stage (``core.seam_ends``: close short gaps, prune
 stubs; on or off) and the DST mode (keep the seams and only add links, or let DST replace seams), with shells,
-smallest shell and area distortion of the final unwrap, beside the artist's seams through the same unwrap.
+smallest shell and area distortion of the final unwrap, beside the artist's seams through the same unwrap. The grid
+and the choice are ``core.pp_tuning``'s, the same ``graphseam tune`` runs.
 
 Usage::
 
@@ -18,37 +19,22 @@ import torch
 from exp_common import (MH10000_DIR, ROOT, artist_figures, load_mh10000, machine_note, md_table, model_folder, num,
                         probabilities, write_result)
 
+from core import pp_tuning
 from core.checkpoint import load_model
-from core.postprocess import PostprocessParams, postprocess
-from exp_common import mean_figures, uv_figures
+from core.postprocess import PostprocessParams
 
 HEADER = ["threshold", "skeleton distance", "seam ends", "DST", "area distortion", "shells", "min shell",
           "shells < 25"]
 
 
-DST_MODES = {"keep": True, "replace": False}  # key word -> PostprocessParams.dst_keep_seams
-ENDS_MODES = {"on": {}, "off": {"max_gap": 0, "max_spur": 0}}  # key word -> PostprocessParams fields
-
-
-def grid_params(t: float, d: int, mode: str, ends: str) -> PostprocessParams:
-    """The parameters of one grid point (the other fields at their defaults)."""
-    return PostprocessParams(threshold=t, skeleton_distance=d, dst_keep_seams=DST_MODES[mode], **ENDS_MODES[ends])
-
-
-def sweep(pairs_, probs, thresholds=(0.3, 0.5, 0.7), distances=(0, 2, 3),
-          dst_modes=tuple(DST_MODES), ends_modes=tuple(ENDS_MODES)) -> tuple[list, dict]:
-    """Rows and ``{"t/d/mode/ends": mean figures}`` over the grid."""
-    rows, data = [], {}
-    for t in thresholds:
-        for d in distances:
-            for ends in ends_modes:
-                for mode in dst_modes:
-                    params = grid_params(t, d, mode, ends)
-                    figs = mean_figures([uv_figures(m, postprocess(m, p, params), params.min_shell_faces)
-                                         for (m, _), p in zip(pairs_, probs)])
-                    data[f"{t}/{d}/{mode}/{ends}"] = figs
-                    rows.append([t, d, ends, mode, num(figs["area_distortion"]), num(figs["shells"], 1),
-                                 figs["min_shell"], figs["small_shells"]])
+def sweep(pairs_, probs, **grid) -> tuple[list, dict]:
+    """Table rows and ``{"t/d/mode/ends": mean figures}`` over the grid (``core.pp_tuning.sweep``)."""
+    data = pp_tuning.sweep(pairs_, probs, **grid)
+    rows = []
+    for key, figs in data.items():
+        t, d, mode, ends = key.split("/")
+        rows.append([t, d, ends, mode, num(figs["area_distortion"]), num(figs["shells"], 1), figs["min_shell"],
+                     figs["small_shells"]])
     return rows, data
 
 
@@ -62,18 +48,11 @@ def _chosen(data: dict, art: dict) -> str:
 
 
 def best_params(data: dict) -> PostprocessParams | None:
-    """The swept parameters with the lowest validation area distortion among those whose shell count is within
-    20 % of the artist's and that leave no shell below the minimum (None when none qualifies)."""
-    art = data["artist"]
-    ok = {k: f for k, f in data.items() if "/" in k and f["small_shells"] == 0
-          and abs(f["shells"] - art["shells"]) <= 0.2 * art["shells"]}
-    if not ok:
-        return None
-    key = min(ok, key=lambda k: ok[k]["area_distortion"])
-    t, d, *rest = key.split("/")  # older sweeps had no DST mode (then: keep) and no seam-ends stage (then: off)
-    mode = rest[0] if rest else "keep"
-    ends = rest[1] if len(rest) > 1 else "off"
-    return grid_params(float(t), int(d), mode, ends)
+    """The swept parameters ``core.pp_tuning.choose`` picks from a sweep's ``data`` (grid keys plus ``"artist"``):
+    lowest validation area distortion among those whose shell count is within 20 % of the artist's and that leave
+    no shell below the minimum (None when none qualifies)."""
+    key = pp_tuning.choose({k: f for k, f in data.items() if "/" in k}, data["artist"])
+    return None if key is None else pp_tuning.params_from_key(key)
 
 
 def main() -> None:

@@ -37,7 +37,8 @@ SLOW_ARCHS = ("gat", "sage-lstm")
 NAMES = {"gcn": "GCN", "gat": "GAT", "sage-mean": "GraphSAGE mean", "sage-pool": "GraphSAGE pool",
          "sage-gcn": "GraphSAGE gcn", "sage-lstm": "GraphSAGE LSTM", "gin": "GIN", "fast": "fast default",
          "tuned": "tuned (long-run recipe)",
-         "tuned-deep": "tuned, 6 layers", "ensemble": "ensemble of long runs (mean probability)"}
+         "tuned-deep": "tuned, 6 layers",
+         "tuned-deep-ft": "tuned, 6 layers, continued", "tuned-deep-ft-w1": "tuned, 6 layers, continued, seam weight 1", "ensemble": "ensemble of long runs (mean probability)"}
 HEADER = ["model", "train meshes", "budget s", "epochs (best)", "train s", "FPR %", "TPR %", "Acc %", "F1 %",
           "TPR % @ FPR<=0.04%", "val thr", "FPR % @val thr", "TPR % @val thr", "Acc % @val thr", "dist BPP",
           "dist APP", "shells BPP", "shells APP", "min shell APP", "flips APP"]
@@ -48,12 +49,13 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
                models_dir=MODELS_DIR, model_prefix: str = "table1",
                max_epochs: int = 1000, retrain: bool = False, eval_only: bool = False,
                val_params: dict | None = None, ensemble: list | None = None, seed: int = 0,
-               log=print) -> tuple[list[list], dict]:
+               initial=None, log=print) -> tuple[list[list], dict]:
     """Rows of Table 1 (``HEADER`` columns, artist row last) and the raw figures per row. ``val_params`` maps a
     model name (``PREFIX_ARCH``) to post-processing parameters chosen on the validation bodies
     (``exp_pp_sweep.best_params``); those rows also get their test figures with them (``app_val_params``).
     ``ensemble``: trained models (``exp_common.Ensemble`` members) for an extra row, ``ensemble``, that averages
-    their probabilities; it is never trained here."""
+    their probabilities; it is never trained here. ``initial``: a trained model the rows trained here start from
+    (``core.training.train``'s fine-tuning; only rows whose recipe has its features and network can use it)."""
     train_all, val, test = splits["train"], splits["val"], splits["test"]
     rows, data = [], {"rows": {}, "params": params.to_dict()}
     for arch in tuple(archs) + (("ensemble",) if ensemble else ()):
@@ -67,7 +69,7 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
         else:
             config = config_for(arch, b, max_epochs=max_epochs, seed=seed)
             model, facts = cached_model(f"{model_prefix}_{arch}", train_set, val, config, retrain=retrain,
-                                        models_dir=models_dir, any_config=eval_only)
+                                        models_dir=models_dir, any_config=eval_only, initial=initial)
         t = time.perf_counter()
         probs = probabilities(model, test)
         det = detection(test, probs)
@@ -198,6 +200,8 @@ def main() -> None:
     ap.add_argument("--sweeps", default="exp_pp_sweep",
                     help="comma-separated bench/exp_pp_sweep.py results (NAME of bench/results/NAME.json) whose "
                          "validation-chosen parameters are applied to their model's row")
+    ap.add_argument("--init", help="model name (bench/data/exp_models/NAME, else bench/models/NAME) whose weights the "
+                                   "rows trained here start from (the tuned-deep-ft recipes continue a 6-layer run)")
     args = ap.parse_args()
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
@@ -208,7 +212,8 @@ def main() -> None:
                             retrain=args.retrain, model_prefix=args.model_prefix,
                             eval_only=args.eval_only, val_params=swept_params(names=args.sweeps.split(",")),
                             ensemble=[load_model(model_folder(n)) for n in args.ensemble.split(",")]
-                            if args.ensemble else None, seed=args.seed)
+                            if args.ensemble else None, seed=args.seed,
+                            initial=load_model(model_folder(args.init)) if args.init else None)
     test = splits["test"]
     n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))
     wall = time.perf_counter() - t0
@@ -218,7 +223,9 @@ def main() -> None:
         f"Data: MH10000 from `{args.data}` (bench/data, git-ignored): {n_tr} train / {n_va} validation / {n_te} test "
         f"bodies, each {test[0][0].n_faces} faces, {test[0][0].n_edges} edges, "
         f"{sum(int(s.sum()) for _, s in test)} seam edges over the test set. Training seed {args.seed} "
-        "(TrainConfig.seed), dataset seed 0.", "",
+        "(TrainConfig.seed), dataset seed 0."
+        + (f" The rows trained in this run start from the weights of `{args.init}` (`--init`; its own training is "
+           "in its metadata)." if args.init else ""), "",
         "Settings: the paper's (3 layers x 64, residual after every layer, seam weight 100, Adam lr 5e-4, patience "
         "50, features position + normal + Gaussian curvature, line graph); the fast default is "
         "`core.config.fast_default()`. REDUCED: training stops at the wall-clock budget in the 'budget s' column "

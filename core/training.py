@@ -15,6 +15,10 @@ selects instead.
 Learning rate: constant (the paper's) or a half cosine over the run (``TrainConfig.lr_schedule="cosine"``), set
 before every step.
 
+Fine-tuning: ``initial`` (a trained :class:`SeamModel` with the same features and network configuration as
+``config``) starts the run from its weights instead of fresh ones, e.g. to continue a long run with a new schedule or
+to adapt a studio model to a few new meshes. The optimizer state starts fresh; ``initial`` itself is not changed.
+
 Cancelling: ``cancel`` (a :class:`~core.progress.CancelToken`) is checked between epochs (and between batches);
 ``train`` then *returns* normally with ``result.cancelled = True`` and the best model so far (the initial weights,
 ``best_epoch = -1``, if no epoch finished). It never raises :class:`~core.progress.Cancelled`.
@@ -150,8 +154,18 @@ def _set_lr(optimizer: torch.optim.Optimizer, lr: float) -> None:
         group["lr"] = lr
 
 
+def _check_initial(initial: SeamModel, model: SeamModel) -> None:
+    """Raise :class:`GraphSeamError` naming what differs when ``initial`` cannot seed ``model``'s network."""
+    if initial.features.to_dict() != model.features.to_dict():
+        raise GraphSeamError(f"cannot fine-tune: the initial model was trained on features "
+                             f"{initial.features.to_dict()}, the config asks for {model.features.to_dict()}")
+    if initial.config.to_dict() != model.config.to_dict():
+        raise GraphSeamError(f"cannot fine-tune: the initial model's network is {initial.config.to_dict()}, "
+                             f"the config asks for {model.config.to_dict()}")
+
+
 def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: ProgressCallback | None = None,
-          cancel: CancelToken | None = None) -> TrainResult:
+          cancel: CancelToken | None = None, initial: SeamModel | None = None) -> TrainResult:
     """Train a seam model on ``train_set``, selecting by ``val_set`` (both sequences of ``(Mesh, (E,) bool)``).
 
     Progress: one event per epoch, ``stage="train"``, ``done=epoch+1``, ``total=max_epochs``, metrics ``loss``,
@@ -168,6 +182,9 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
 
     seed_everything(config.seed)
     model = build_model(config.features, config.model)
+    if initial is not None:
+        _check_initial(initial, model)
+        model.network.load_state_dict(copy.deepcopy(initial.network.state_dict()))
     network = model.network
     network.train()
     optimizer = torch.optim.Adam(network.parameters(), lr=config.lr, weight_decay=config.weight_decay)
@@ -240,6 +257,10 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
         "val_meshes": [m.name for m, _ in val_set],
         "best": ({k: v for k, v in result.history[result.best_epoch].items()} if result.best_epoch >= 0 else {}),
     })
+    if initial is not None:
+        model.metadata["fine_tuned_from"] = {k: initial.metadata.get(k) for k in
+                                             ("train_config", "best_epoch", "epochs_run", "train_meshes", "best",
+                                              "fine_tuned_from") if k in initial.metadata}
     return result
 
 

@@ -160,9 +160,17 @@ class Document(QtCore.QObject):
         self.request_prediction()
 
     def set_model(self, model, model_dir: Path | None = None) -> None:
+        """Make ``model`` the document's model. A model that carries tuned post-processing settings
+        (``graphseam tune``) moves the controls to them; one that carries none leaves them where they are."""
         self.model = model
         self._updates.put("model", model)
         self.model_dir = None if model_dir is None else Path(model_dir)
+        tuned = pipeline.model_settings(model)
+        if tuned is not None and dataclasses.replace(self.settings, **tuned) != self.settings:
+            self.settings = dataclasses.replace(self.settings, **tuned)
+            self.settings_changed.emit()
+            self.status.emit(f"the model's tuned settings: threshold {tuned['threshold']:g}, skeleton distance "
+                             f"{tuned['skeleton_distance']}, min shell {tuned['min_shell_faces']} faces")
         self.model_changed.emit()
         if self.mesh is not None:
             if self.seam_source == "labels" and self.labels is not None and not self.undo_stack.count():

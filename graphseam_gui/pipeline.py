@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from core import demo, export, labels, metrics, postprocess as core_postprocess, unwrap as core_unwrap
+from core import demo, export, labels, metrics, postprocess as core_postprocess, pp_tuning, unwrap as core_unwrap
 from core.config import TrainConfig, fast_default
 from core.errors import GraphSeamError, ModelError
 from core.io import load_mesh as core_load_mesh
@@ -30,7 +30,8 @@ _PP_DEFAULTS = core_postprocess.PostprocessParams()
 @dataclass(frozen=True)
 class SeamSettings:
     """What the app's controls set (defaults: the core's ``PostprocessParams``); ``quality`` is the unwrap
-    quality of the live UV view (exports always use ``"final"``)."""
+    quality of the live UV view (exports always use ``"final"``). ``base``: the post-processing fields no control
+    sets (e.g. whether DST may re-route seams): the model's tuned settings (``core.pp_tuning``) or the defaults."""
 
     threshold: float = _PP_DEFAULTS.threshold
     skeleton_distance: int = _PP_DEFAULTS.skeleton_distance
@@ -38,18 +39,31 @@ class SeamSettings:
     dst: bool = _PP_DEFAULTS.dst
     seam_ends: bool = _PP_DEFAULTS.max_gap > 0 or _PP_DEFAULTS.max_spur > 0
     quality: str = "preview"
+    base: core_postprocess.PostprocessParams = _PP_DEFAULTS
 
     def postprocess_params(self) -> core_postprocess.PostprocessParams:
-        ends = {} if self.seam_ends else {"max_gap": 0, "max_spur": 0}
-        return core_postprocess.PostprocessParams(threshold=float(self.threshold),
-                                                  skeleton_distance=int(self.skeleton_distance),
-                                                  min_shell_faces=int(self.min_shell_faces), dst=bool(self.dst),
-                                                  **ends)
+        b = self.base
+        ends = ({"max_gap": b.max_gap or _PP_DEFAULTS.max_gap, "max_spur": b.max_spur or _PP_DEFAULTS.max_spur}
+                if self.seam_ends else {"max_gap": 0, "max_spur": 0})
+        return replace(b, threshold=float(self.threshold), skeleton_distance=int(self.skeleton_distance),
+                       min_shell_faces=int(self.min_shell_faces), dst=bool(self.dst), **ends)
 
 
 def default_settings() -> SeamSettings:
     """The settings a new document starts with."""
     return SeamSettings()
+
+
+def model_settings(model) -> dict | None:
+    """The :class:`SeamSettings` fields a model's tuned post-processing settings set (``core.pp_tuning``, written
+    by ``graphseam tune``), for ``Document.set_settings``; None when the model carries none (the bundled default
+    model): then the controls stay where the artist left them."""
+    carried = pp_tuning.carried_params(model)
+    if carried is None:
+        return None
+    return {"threshold": carried.threshold, "skeleton_distance": carried.skeleton_distance,
+            "min_shell_faces": carried.min_shell_faces, "dst": carried.dst,
+            "seam_ends": carried.max_gap > 0 or carried.max_spur > 0, "base": carried}
 
 
 # --- loading ---------------------------------------------------------------------------------------------------

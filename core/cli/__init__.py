@@ -12,8 +12,8 @@ import warnings
 
 from ..errors import GraphSeamError
 
-COMMAND_MODULES = ("info", "family", "train", "predict", "evaluate", "unwrap", "augment", "decimate", "demo",
-                   "dataset")
+COMMAND_MODULES = ("info", "family", "train", "predict", "evaluate", "tune", "unwrap", "augment", "decimate",
+                   "demo", "dataset")
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:

@@ -21,8 +21,10 @@ def register(sub) -> None:
     src.add_argument("--seams", help=".npz with `seams` or `probabilities` over the canonical edges (+ `edges` "
                                      "to check), or a seam label sidecar (.seams.json)")
     p.add_argument("--group", help="OBJ group to take (e.g. body)")
-    p.add_argument("--threshold", type=float, default=None, help="seam probability threshold (default 0.5)")
-    p.add_argument("--skeleton-distance", type=int, default=None, help="skeleton distance in edges (default 3)")
+    p.add_argument("--threshold", type=float, default=None,
+                   help="seam probability threshold (default: the model's tuned setting, else 0.5)")
+    p.add_argument("--skeleton-distance", type=int, default=None,
+                   help="skeleton distance in edges (default: the model's tuned setting, else 3)")
     p.add_argument("--min-shell-faces", type=int, default=None, help="merge shells smaller than this")
     p.add_argument("--no-dst", action="store_true", help="skip the Distortion Steiner Tree")
     p.add_argument("--max-gap", type=int, default=None,
@@ -67,34 +69,49 @@ def read_seam_file(mesh: Mesh, path: str | Path) -> tuple[str, np.ndarray]:
     raise MeshError(path, f"has neither `seams` nor `probabilities` (keys: {', '.join(data) or 'none'})")
 
 
+def command_line_params(args, model=None):
+    """The post-processing settings of an unwrap: the model's tuned ones (``core.pp_tuning``, ``graphseam tune``)
+    when it carries them, else the core defaults, with every flag given on the command line put over them."""
+    from dataclasses import replace
+
+    from ..pp_tuning import params_for
+
+    params = params_for(model)
+    given = {"threshold": args.threshold, "skeleton_distance": args.skeleton_distance,
+             "min_shell_faces": args.min_shell_faces, "max_gap": args.max_gap, "max_spur": args.max_spur}
+    changes = {k: v for k, v in given.items() if v is not None}
+    if args.no_dst:
+        changes["dst"] = False
+    if args.paper_skeleton:
+        changes["nested"] = False
+    return replace(params, **changes)
+
+
 def run(args) -> int:
     from ..export import EXPORT_SUFFIXES, export_uv_map, write_report
-    from ..postprocess import PostprocessParams, postprocess_stages
+    from ..postprocess import postprocess_stages
+    from ..pp_tuning import carried_params
     from ..unwrap import UnwrapOptions, unwrap
 
     out = Path(args.out)
     if out.suffix.lower() not in EXPORT_SUFFIXES:
         raise GraphSeamError(f"--out must end in one of {', '.join(EXPORT_SUFFIXES)}, got {out.name}")
     mesh = load_mesh(args.mesh, group=args.group)
-    defaults = PostprocessParams()
-    params = PostprocessParams(
-        threshold=defaults.threshold if args.threshold is None else args.threshold,
-        skeleton_distance=defaults.skeleton_distance if args.skeleton_distance is None else args.skeleton_distance,
-        min_shell_faces=defaults.min_shell_faces if args.min_shell_faces is None else args.min_shell_faces,
-        dst=not args.no_dst, nested=not args.paper_skeleton,
-        max_gap=defaults.max_gap if args.max_gap is None else args.max_gap,
-        max_spur=defaults.max_spur if args.max_spur is None else args.max_spur)
+    model = None
+    if args.model:
+        from ..checkpoint import load_model
+        model = load_model(args.model)
+    params = command_line_params(args, model)
     seconds: dict[str, float] = {}
     probabilities = None
     if args.from_uv:
         if not mesh.has_uvs:
             raise MeshError(args.mesh, "--from-uv needs a mesh with texture coordinates (vt); this one has none")
         seams = mesh.uv_seams
-    elif args.model:
-        from ..checkpoint import load_model
+    elif model is not None:
         from ..predict import predict
         t = time.perf_counter()
-        probabilities = predict(mesh, load_model(args.model))
+        probabilities = predict(mesh, model)
         seconds["predict"] = time.perf_counter() - t
     else:
         kind, values = read_seam_file(mesh, args.seams)
@@ -110,6 +127,8 @@ def run(args) -> int:
     report["seconds"] = {**{k: round(v, 6) for k, v in seconds.items()}, **report["seconds"]}
     if probabilities is not None:
         report["postprocess"] = params.to_dict()
+        report["postprocess_from"] = ("the model's tuned settings" if model is not None and carried_params(model)
+                                      else "the defaults") + " and the command line"
     export_uv_map(out, mesh, result)
     if args.report:
         write_report(args.report, report)

@@ -18,6 +18,7 @@ BENCH = Path(__file__).resolve().parents[2] / "bench"
 sys.path.insert(0, str(BENCH))
 
 from tests.core.learning_meshes import uv_cube  # noqa: E402
+from core.errors import GraphSeamError  # noqa: E402
 from core.postprocess import PostprocessParams  # noqa: E402
 
 import exp_common  # noqa: E402
@@ -89,6 +90,21 @@ def test_ensemble_row_averages_its_members(cubes, tiny_model):
     assert len(rows[0]) == len(exp_table1.HEADER) and rows[0][3] == "1+1 (0+0)"
     single = exp_common.detection(splits["test"], exp_common.probabilities(tiny_model, splits["test"]))
     assert data["rows"]["ensemble"]["detection"]["f1"] == pytest.approx(single["f1"])
+
+
+def test_table1_continues_a_run_from_the_initial_model(cubes):
+    """``--init``: the continuation rows start from the given model's weights (core.training's fine-tuning)."""
+    splits = {"train": cubes[:2], "val": cubes[2:3], "test": cubes[3:]}
+    first = exp_common.train_timed(splits["train"], splits["val"], exp_common.config_for("tuned-deep", None,
+                                                                                         max_epochs=1))[0]
+    rows, data = exp_table1.run_table1(splits, ("tuned-deep-ft",), budget=None, models_dir=None, max_epochs=1,
+                                       initial=first, log=lambda *_: None)
+    assert rows[0][0] == exp_table1.NAMES["tuned-deep-ft"] and data["rows"]["tuned-deep-ft"]["lr"] == 2e-3
+    with pytest.raises(GraphSeamError, match="initial model.s network"):  # a 3-layer model cannot seed 6 layers
+        exp_table1.run_table1(splits, ("tuned-deep-ft",), budget=None, models_dir=None, max_epochs=1,
+                              initial=exp_common.train_timed(splits["train"], splits["val"],
+                                                             exp_common.config_for("tuned", None, max_epochs=1))[0],
+                              log=lambda *_: None)
 
 
 def test_table2_variants(cubes):
@@ -173,6 +189,11 @@ def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
     deep = exp_common.config_for("tuned-deep", 60.0)
     assert deep.model.layers == 6 and replace(deep, model=replace(deep.model, layers=3)) == \
         exp_common.config_for("tuned", 60.0)
+    # the continuation recipes can start from a tuned-deep model: same features and network, only lr (and weight)
+    for name, weight in (("tuned-deep-ft", 2.0), ("tuned-deep-ft-w1", 1.0)):
+        ft = exp_common.config_for(name, 60.0)
+        assert (ft.features, ft.model, ft.lr, ft.seam_weight) == (deep.features, deep.model, 2e-3, weight)
+        assert replace(ft, lr=deep.lr, seam_weight=deep.seam_weight) == deep
     assert [exp_common.recipe_name(a) for a in ("fast", "tuned", "gin")] == [
         "core.config.fast_default()", "bench/exp_common.tuned_config()", "the paper settings"]
     assert "direction" not in v["base"].features.edge and "direction" in v["+direction"].features.edge

@@ -156,3 +156,31 @@ def test_unknown_schedule_or_selection_is_one_clear_error():
         quick(lr_schedule="step")
     with pytest.raises(GraphSeamError, match="select_by 'accuracy'"):
         quick(select_by="accuracy")
+
+
+def test_fine_tuning_starts_from_the_initial_weights_and_leaves_them_alone(cubes, trained):
+    tr, va, _ = cubes
+    initial = trained[0].model
+    before = {k: v.clone() for k, v in initial.network.state_dict().items()}
+    from core.training import _prepare, evaluate_graphs
+    graphs = _prepare(va, quick(), "validation set", seed_base=None)
+    start_loss = evaluate_graphs(initial.network, graphs, torch.tensor([1.0, 5.0]), 0.5)["val_loss"]
+    fresh = train(tr, va, quick(max_epochs=1, lr=1e-5))
+    tuned = train(tr, va, quick(max_epochs=1, lr=1e-5), initial=initial)
+    # one step at a tiny learning rate: the fine-tuned run is where the initial model was, the fresh one is not
+    assert tuned.history[0]["val_loss"] == pytest.approx(start_loss, rel=0.05)
+    assert fresh.history[0]["val_loss"] > 2 * tuned.history[0]["val_loss"]
+    for k, v in initial.network.state_dict().items():
+        assert torch.equal(v, before[k])
+    assert tuned.model.network is not initial.network
+    assert tuned.model.metadata["fine_tuned_from"]["best_epoch"] == initial.metadata["best_epoch"]
+    assert "fine_tuned_from" not in fresh.model.metadata
+
+
+def test_fine_tuning_a_model_of_another_shape_is_one_clear_error(cubes, trained):
+    tr, va, _ = cubes
+    with pytest.raises(GraphSeamError, match="initial model's network"):
+        train(tr, va, quick(model=ModelConfig(arch="sage-mean", hidden=8, layers=2)), initial=trained[0].model)
+    with pytest.raises(GraphSeamError, match="initial model was trained on features"):
+        train(tr, va, quick(features=FeatureConfig(vertex=("position",), edge=("dihedral",))),
+              initial=trained[0].model)

@@ -1,3 +1,4 @@
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -309,3 +310,27 @@ def test_two_step_update_ends_on_exactly_the_postprocess_seams(dst):
     assert len(steps) == (2 if dst else 1) and steps[-1][1] is True
     assert all(not final for _, final in steps[:-1])
     assert np.array_equal(steps[-1][0], pipeline.postprocess(mesh, p, settings))
+
+
+def test_a_model_with_tuned_settings_moves_the_controls_to_them(window, tiny_model_dir, tmp_path):
+    """``graphseam tune`` stores settings in a model; opening it sets the sliders (and the fields without a
+    control, such as DST re-routing), and a model without any leaves them where they are."""
+    from core import pp_tuning
+    from core.checkpoint import load_model, save_model
+
+    doc, controls = window.doc, window.controls
+    model = load_model(tiny_model_dir)
+    tuned = replace(pp_tuning.params_from_key("0.7/0/replace/off"), min_shell_faces=40)
+    pp_tuning.carry(model, tuned, {"meshes": ["test"]})
+    save_model(tmp_path / "tuned", model)
+    assert doc.open_model(tmp_path / "tuned")
+    assert doc.wait_idle(60000)
+    assert doc.settings.postprocess_params() == tuned
+    assert controls.threshold.spin.value() == pytest.approx(0.7)
+    assert controls.skeleton.spin.value() == 0 and controls.min_shell.spin.value() == 40
+    assert not controls.ends.isChecked() and controls.dst.isChecked()
+    assert np.array_equal(doc.seams, pipeline.postprocess(doc.mesh, doc.probabilities, doc.settings))
+    before = doc.settings
+    assert doc.open_model(tiny_model_dir)  # carries no settings: the controls stay
+    assert doc.wait_idle(60000)
+    assert doc.settings == before
