@@ -26,6 +26,7 @@ from core.config import FeatureConfig, ModelConfig, TrainConfig, fast_default
 PAPER_FEATURES = FeatureConfig()
 RICH = FeatureConfig(vertex=("position", "normal", "gaussian_curvature"), edge=("dihedral", "length_ratio"))
 FOURIER = FeatureConfig(vertex=("position_fourier", "normal", "gaussian_curvature"), edge=("dihedral", "length_ratio"))
+RICH_DIRECTION = FeatureConfig(vertex=RICH.vertex, edge=RICH.edge + ("direction",))
 
 CANDIDATES = {
     "paper-sage-mean": TrainConfig(features=PAPER_FEATURES, model=ModelConfig(arch="sage-mean")),
@@ -44,6 +45,13 @@ CANDIDATES = {
                                          lr=1e-2, seam_weight=10.0, batch_meshes=4),
     "sage32-rich-lr1e-2": TrainConfig(features=RICH, model=ModelConfig(arch="sage-mean", hidden=32), lr=1e-2,
                                       seam_weight=10.0),
+    # the edge direction feature of the tuned recipe (bench/results/exp_recipe.md: F1 75 -> 86 % at 64 wide)
+    "sage32-rich-direction-lr1e-2": TrainConfig(features=RICH_DIRECTION, model=ModelConfig(arch="sage-mean",
+                                                                                           hidden=32),
+                                                lr=1e-2, seam_weight=10.0),
+    "sage32-rich-direction-valf1": TrainConfig(features=RICH_DIRECTION, model=ModelConfig(arch="sage-mean",
+                                                                                          hidden=32),
+                                               lr=1e-2, seam_weight=10.0, select_by="val_f1"),
     "fast (chosen)": fast_default(),
 }
 

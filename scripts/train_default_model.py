@@ -4,7 +4,10 @@ Reproducible: the demo creatures, the split and the training are all seeded, and
 epochs (no wall-clock budget), so the same config gives the same weights on any machine with the same torch build.
 The recipe is scripts/default_model_config.json::
 
-    {"demo": {"seed": S, "train": N, "val": M, "test": K}, "train": <TrainConfig JSON>}
+    {"demo": {"seed": S, "train": N, "val": M, "test": K}, "train": <TrainConfig JSON>, "tune": true}
+
+With ``"tune": true`` the post-processing settings are then chosen on the validation creatures
+(``core.pp_tuning``, what ``graphseam tune`` does) and stored in the model, so the app opens on them.
 
 Usage::
 
@@ -22,6 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from core import pp_tuning  # noqa: E402
 from core.checkpoint import save_model  # noqa: E402
 from core.config import TrainConfig  # noqa: E402
 from core.demo import demo_family  # noqa: E402
@@ -29,31 +33,33 @@ from core.metrics import confusion, rates, summed  # noqa: E402
 from core.predict import predict  # noqa: E402
 from core.training import train  # noqa: E402
 
+DEFAULT_CONFIG = ROOT / "scripts" / "default_model_config.json"
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", default=str(ROOT / "scripts" / "default_model_config.json"))
-    ap.add_argument("--out", default=str(ROOT / "resources" / "models" / "default"))
-    args = ap.parse_args()
-    import torch
-    torch.set_num_threads(2)
-    recipe = json.loads(Path(args.config).read_text())
-    demo, config = recipe["demo"], TrainConfig.from_dict(recipe["train"])
+
+def demo_splits(demo: dict) -> tuple[list, list, list]:
+    """The recipe's train / validation / test demo creatures as ``[(Mesh, seams)]``."""
     n_train, n_val, n_test = demo["train"], demo["val"], demo["test"]
-    meshes = demo_family(n_train + n_val + n_test, seed=demo["seed"])
-    pairs = [(m, m.uv_seams.copy()) for m in meshes]
-    train_set, val_set, test_set = pairs[:n_train], pairs[n_train:n_train + n_val], pairs[n_train + n_val:]
+    pairs = [(m, m.uv_seams.copy()) for m in demo_family(n_train + n_val + n_test, seed=demo["seed"])]
+    return pairs[:n_train], pairs[n_train:n_train + n_val], pairs[n_train + n_val:]
 
-    def show(event):
-        m = event.metrics
-        print(f"epoch {event.done}/{event.total}: loss {m['loss']:.4f} val_loss {m.get('val_loss', float('nan')):.4f}"
-              f" val TPR {m.get('val_tpr', 0):.4f} FPR {m.get('val_fpr', 0):.4f} F1 {m.get('val_f1', 0):.4f}",
-              flush=True)
 
+def print_epoch(event) -> None:
+    m = event.metrics
+    print(f"epoch {event.done}/{event.total}: loss {m['loss']:.4f} val_loss {m.get('val_loss', float('nan')):.4f}"
+          f" val TPR {m.get('val_tpr', 0):.4f} FPR {m.get('val_fpr', 0):.4f} F1 {m.get('val_f1', 0):.4f}",
+          flush=True)
+
+
+def train_default(recipe: dict, progress=print_epoch, log=print):
+    """Train (and, with ``recipe["tune"]``, tune) the default model of ``recipe``. Returns ``(model, metadata,
+    (train, val, test) splits)``; the metadata holds the recipe, the training seconds and the held-out figures."""
+    config = TrainConfig.from_dict(recipe["train"])
+    train_set, val_set, test_set = demo_splits(recipe["demo"])
     t = time.perf_counter()
-    result = train(train_set, val_set, config, progress=show)
+    result = train(train_set, val_set, config, progress=progress)
     seconds = time.perf_counter() - t
-    test = rates(summed(confusion(s, predict(m, result.model) >= config.threshold) for m, s in test_set))
+    model = result.model
+    test = rates(summed(confusion(s, predict(m, model) >= config.threshold) for m, s in test_set))
     metadata = {
         "description": "GraphSeam's bundled default model, trained on the procedural demo family "
                        "(core.demo) by scripts/train_default_model.py",
@@ -62,10 +68,32 @@ def main() -> int:
         "test_meshes": [m.name for m, _ in test_set],
         "test_metrics": test,
     }
-    save_model(args.out, result.model, metadata)
+    log(f"best epoch {result.best_epoch} of {len(result.history)} ({result.stop_reason}), {seconds:.0f} s; "
+        f"test TPR {test['tpr']:.4f} FPR {test['fpr']:.4f} F1 {test['f1']:.4f}")
+    if recipe.get("tune"):
+        t = time.perf_counter()
+        tuned = pp_tuning.tune(val_set, [predict(m, model) for m, _ in val_set])
+        if tuned.params is None:
+            log("tuning: no setting meets the shell targets on the validation creatures; the model carries none")
+        else:
+            pp_tuning.carry(model, tuned.params, tuned.evidence())
+            log(f"tuned on the validation creatures in {time.perf_counter() - t:.0f} s: "
+                f"{pp_tuning.grid_key(tuned.params)}")
+    model.metadata.update(metadata)
+    return model, metadata, (train_set, val_set, test_set)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=str(DEFAULT_CONFIG))
+    ap.add_argument("--out", default=str(ROOT / "resources" / "models" / "default"))
+    args = ap.parse_args()
+    import torch
+    torch.set_num_threads(2)
+    model, _, _ = train_default(json.loads(Path(args.config).read_text()))
+    save_model(args.out, model)
     size = sum(p.stat().st_size for p in Path(args.out).iterdir())
-    print(f"best epoch {result.best_epoch} of {len(result.history)} ({result.stop_reason}), {seconds:.0f} s; "
-          f"test TPR {test['tpr']:.4f} FPR {test['fpr']:.4f} F1 {test['f1']:.4f}; wrote {args.out} ({size} bytes)")
+    print(f"wrote {args.out} ({size} bytes)")
     return 0
 
 

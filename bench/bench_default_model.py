@@ -1,0 +1,132 @@
+"""Recipes for the bundled default model (resources/models/default), side by side on the demo family.
+
+Each recipe is trained by ``scripts/train_default_model.py``'s own function (fixed epochs, seeded: reproducible),
+on the same 24 demo creatures, selected on the same 3 and measured on the same 3 held-out creatures: raw detection at
+threshold 0.5, then the seams after post-processing with the core defaults and with the settings ``core.pp_tuning``
+chose on the validation creatures, against the creatures' labels (micro TPR / FPR / F1, mean area distortion and
+shells through ``quality="final"``, labels' own figures beside them), and the cold inference time on a demo
+creature. Usage::
+
+    nice -n 10 python bench/bench_default_model.py [--recipes bundled-2026-12,tuned-32x3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+import time
+
+import torch
+
+from learning_common import inference_ms
+from tables import ROOT, machine_line, write_table
+
+sys.path.insert(0, str(ROOT / "scripts"))
+from train_default_model import DEFAULT_CONFIG, train_default  # noqa: E402
+
+from core import pp_tuning  # noqa: E402
+from core.config import FeatureConfig, TrainConfig  # noqa: E402
+from core.metrics import confusion, rates, summed  # noqa: E402
+from core.postprocess import PostprocessParams, postprocess  # noqa: E402
+from core.predict import predict  # noqa: E402
+
+BUNDLED_2026_12 = {
+    "demo": {"seed": 0, "train": 24, "val": 3, "test": 3},
+    "train": TrainConfig(features=FeatureConfig(vertex=("position", "normal", "gaussian_curvature"),
+                                                edge=("dihedral", "length_ratio")),
+                         model={"arch": "sage-mean", "hidden": 32, "layers": 3}, max_epochs=60, patience=20,
+                         lr=5e-3, seam_weight=10.0).to_dict(),
+}
+"""The recipe of the bundled model up to this change (its model.json holds the same)."""
+
+
+def tuned_recipe(hidden: int = 32, layers: int = 3, epochs: int = 80) -> dict:
+    """The MH10000 tuned recipe (bench/exp_common.tuned_config: Fourier positions, edge direction, cosine schedule
+    over a fixed number of epochs, kept epoch by validation F1, seam weight 2, dropout 0.2) at the app's width, on
+    the bundled model's demo split, with the post-processing settings tuned on the validation creatures."""
+    config = TrainConfig(features=FeatureConfig(vertex=("position_fourier", "normal", "gaussian_curvature"),
+                                                edge=("dihedral", "length_ratio", "direction")),
+                         model={"arch": "sage-mean", "hidden": hidden, "layers": layers, "dropout": 0.2},
+                         max_epochs=epochs, patience=epochs, lr=5e-3, seam_weight=2.0, lr_schedule="cosine",
+                         select_by="val_f1")
+    return {"demo": dict(BUNDLED_2026_12["demo"]), "train": config.to_dict(), "tune": True}
+
+
+RECIPES = {"bundled-2026-12": BUNDLED_2026_12, "tuned-32x3": tuned_recipe(32, 3), "tuned-32x6": tuned_recipe(32, 6)}
+
+
+def seam_figures(pairs, seams_list) -> dict:
+    """Micro TPR / FPR / F1 of ``seams_list`` against the pairs' labels, and mean UV figures of their unwraps."""
+    det = rates(summed(confusion(s, p) for (_, s), p in zip(pairs, seams_list)))
+    uv = pp_tuning.mean_figures([pp_tuning.uv_figures(m, p, PostprocessParams().min_shell_faces)
+                                 for (m, _), p in zip(pairs, seams_list)])
+    return {**det, **uv}
+
+
+def measure(name: str, recipe: dict, log=print) -> dict:
+    model, meta, (_, _, test) = train_default(copy.deepcopy(recipe), progress=None, log=log)
+    probs = [predict(m, model) for m, _ in test]
+    carried = pp_tuning.carried_params(model)
+    out = {"name": name, "recipe": recipe, "training_seconds": meta["training_seconds"],
+           "test_meshes": meta["test_meshes"],
+           "epochs": model.metadata["epochs_run"], "best_epoch": model.metadata["best_epoch"],
+           "raw": seam_figures(test, [p >= 0.5 for p in probs]),
+           "defaults": seam_figures(test, [postprocess(m, p, PostprocessParams()) for (m, _), p in zip(test, probs)]),
+           "tuned_key": None if carried is None else pp_tuning.grid_key(carried),
+           "labels": pp_tuning.labelled_figures(test)}
+    if carried is not None:
+        out["tuned"] = seam_figures(test, [postprocess(m, p, carried) for (m, _), p in zip(test, probs)])
+    out["predict_ms"] = inference_ms(model, test[0][0])[0]
+    return out
+
+
+def row(r: dict, which: str) -> list:
+    f = r.get(which)
+    if f is None:
+        return [r["name"], which, "-", "-", "-", "-", "-", "-"]
+    return [r["name"], which + (f" ({r['tuned_key']})" if which == "tuned" else ""), f"{100 * f['tpr']:.2f}",
+            f"{100 * f['fpr']:.3f}", f"{100 * f['f1']:.2f}", f"{f['area_distortion']:.4f}", f"{f['shells']:.1f}",
+            f["min_shell"]]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--recipes", help=f"comma-separated (default: all of {', '.join(RECIPES)})")
+    ap.add_argument("--out", default="default_model")
+    args = ap.parse_args()
+    torch.set_num_threads(2)  # what scripts/train_default_model.py uses
+    t0 = time.perf_counter()
+    results = [measure(n, RECIPES[n]) for n in (args.recipes.split(",") if args.recipes else RECIPES)]
+    lab = results[0]["labels"]
+    bundled = json.loads(DEFAULT_CONFIG.read_text())
+    chosen = next((r["name"] for r in results if r["recipe"] == bundled), "none of these")
+    lines = ["# The bundled default model: recipes side by side on the demo family", "",
+             f"Machine: {machine_line()}; torch {torch.__version__}, 2 threads.", "",
+             "Data: `core.demo.demo_family(30, seed=0)`: creatures 0-23 train, 24-26 select the kept epoch (and tune "
+             "the post-processing settings), 27-29 are held out and measured here (micro over their edges; UV "
+             "figures are means of `core.unwrap` with quality 'final'). 'raw' = the network at threshold 0.5; "
+             "'defaults' = `core.postprocess` with the core defaults; 'tuned' = with the settings `core.pp_tuning` "
+             "chose on the validation creatures (grid key threshold/skeleton distance/DST mode/seam ends), which "
+             "the model then carries. 'predict ms' = median of 5 cold predictions (features and dual graph built) "
+             "on creature 27.",
+             "",
+             "| recipe | seams | TPR % | FPR % | F1 % | area distortion | shells | min shell |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines += ["| " + " | ".join(str(c) for c in row(r, w)) + " |" for w in ("raw", "defaults", "tuned")]
+    lines += [f"| labels | | 100 | 0 | 100 | {lab['area_distortion']:.4f} | {lab['shells']:.1f} | {lab['min_shell']} |",
+              "", "| recipe | epochs (kept) | train s | predict ms |", "|---|---|---|---|"]
+    lines += [f"| {r['name']} | {r['epochs']} ({r['best_epoch']}) | {r['training_seconds']:.0f} | "
+              f"{r['predict_ms']:.0f} |" for r in results]
+    lines += ["", f"The bundled model's recipe (scripts/default_model_config.json) is: **{chosen}**.", "",
+              f"Whole run: {time.perf_counter() - t0:.0f} s.", ""]
+    write_table(args.out, "\n".join(lines))
+    from core.io.atomic import atomic_write_json
+    atomic_write_json(ROOT / "bench" / "results" / f"{args.out}.json",
+                      {"results": results, "machine": machine_line()})
+
+
+if __name__ == "__main__":
+    main()

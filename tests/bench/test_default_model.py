@@ -1,0 +1,62 @@
+"""The bundled default model: what scripts/train_default_model.py promises, and the bench that chose its recipe."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "bench"))
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import bench_default_model  # noqa: E402
+from train_default_model import DEFAULT_CONFIG, demo_splits  # noqa: E402
+
+from core import pp_tuning  # noqa: E402
+from core.checkpoint import load_model  # noqa: E402
+from core.config import TrainConfig  # noqa: E402
+
+BUNDLED = ROOT / "resources" / "models" / "default"
+
+
+def test_the_bundled_model_is_the_one_its_recipe_describes():
+    recipe = json.loads(DEFAULT_CONFIG.read_text())
+    model = load_model(BUNDLED)
+    assert model.metadata["recipe"] == recipe
+    assert TrainConfig.from_dict(model.metadata["train_config"]) == TrainConfig.from_dict(recipe["train"])
+    _, val, test = demo_splits(recipe["demo"])
+    assert model.metadata["test_meshes"] == [m.name for m, _ in test]
+    assert model.metadata["val_meshes"] == [m.name for m, _ in val]
+    if recipe.get("tune"):  # the settings the app opens on were chosen on the validation creatures
+        assert pp_tuning.carried_params(model) is not None
+        assert model.metadata[pp_tuning.METADATA_KEY]["evidence"]["meshes"] == [m.name for m, _ in val]
+
+
+def test_a_recipe_trains_tunes_and_measures_end_to_end():
+    recipe = bench_default_model.tuned_recipe(hidden=8, layers=1, epochs=2)
+    recipe["demo"] = {"seed": 5, "train": 2, "val": 1, "test": 1}
+    logs = []
+    result = bench_default_model.measure("tiny", recipe, log=logs.append)  # scripts/train_default_model's training
+    assert result["epochs"] == 2 and any(line.startswith("best epoch") for line in logs)
+    assert (result["tuned_key"] is None) == any("carries none" in line for line in logs)
+    assert [m.name for m, _ in demo_splits(recipe["demo"])[2]] == result["test_meshes"]
+    for which in ("raw", "defaults"):
+        f = result[which]
+        assert 0.0 <= f["tpr"] <= 1.0 and 0.0 <= f["fpr"] <= 1.0 and np.isfinite(f["area_distortion"])
+        assert f["shells"] >= 1
+    assert result["labels"]["shells"] >= 1 and result["predict_ms"] > 0
+    assert ("tuned" in result) == (result["tuned_key"] is not None)
+    rows = [bench_default_model.row(result, w) for w in ("raw", "defaults", "tuned")]
+    assert all(len(r) == 8 for r in rows)
+
+
+@pytest.mark.parametrize("name", list(bench_default_model.RECIPES))
+def test_every_benchmarked_recipe_is_a_valid_fixed_epoch_config(name):
+    recipe = bench_default_model.RECIPES[name]
+    config = TrainConfig.from_dict(recipe["train"])
+    assert config.max_seconds is None  # fixed epochs: the bundled model must be reproducible
+    assert recipe["demo"] == bench_default_model.BUNDLED_2026_12["demo"]
