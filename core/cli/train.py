@@ -37,6 +37,8 @@ def register(sub) -> None:
     p.add_argument("--max-seconds", type=float, help="stop after the epoch that crosses this wall time")
     p.add_argument("--seed", type=int, help="random seed (default 0)")
     p.add_argument("--group", help="OBJ group to take from every file (e.g. body)")
+    p.add_argument("--init", help="model folder whose weights training starts from (fine-tuning): its features and "
+                                  "network are kept, so --arch, --hidden, --layers and --dual cannot be given")
     p.add_argument("--out", required=True, help="model folder to write (replaced atomically if it exists)")
     p.set_defaults(func=run)
 
@@ -68,8 +70,25 @@ def build_config(args) -> TrainConfig:
     return replace(config, **changes) if changes else config
 
 
+def fine_tune_config(args, config: TrainConfig, initial) -> TrainConfig:
+    """``config`` with the features and network of ``initial`` (``--init``). Flags that would change the network
+    are an error; a ``--config`` whose features or network differ is refused by ``core.training.train``."""
+    given = [flag for flag, v in (("--arch", None if args.arch == "fast" else args.arch), ("--hidden", args.hidden),
+                                  ("--layers", args.layers), ("--dual", args.dual)) if v is not None]
+    if given:
+        raise GraphSeamError(f"--init {args.init}: fine-tuning keeps that model's network; drop {', '.join(given)}")
+    if args.config:
+        return config
+    return replace(config, features=initial.features, model=initial.config)
+
+
 def run(args) -> int:
     config = build_config(args)
+    initial = None
+    if args.init:
+        from ..checkpoint import load_model
+        initial = load_model(args.init)
+        config = fine_tune_config(args, config, initial)
     with ProgressBar(enabled=False if args.quiet else None) as bar:
         data = load_labelled(args.data, args.group, "training", progress=bar)
         if args.val:
@@ -86,14 +105,20 @@ def run(args) -> int:
         from ..checkpoint import save_model
         from ..training import train
 
-        result = train(train_set, val_set, config, progress=bar)
+        try:
+            result = train(train_set, val_set, config, progress=bar, initial=initial)
+        except GraphSeamError as exc:
+            if initial is None or "cannot fine-tune" not in str(exc):
+                raise
+            raise GraphSeamError(f"--init {args.init}: {exc}") from None
     metadata = {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                 "training_seconds": round(result.seconds, 3)}
     save_model(args.out, result.model, metadata)
     best = result.history[result.best_epoch] if result.best_epoch >= 0 else {}
     summary = ", ".join(f"{k} {best[k]:.4f}" for k in ("loss", "val_loss", "val_tpr", "val_fpr", "val_f1")
                         if k in best)
-    print(f"trained {config.model.arch} on {len(train_set)} mesh(es) in {result.seconds:.1f} s: "
+    print(f"trained {config.model.arch}{f' from {args.init}' if initial is not None else ''} on {len(train_set)} "
+          f"mesh(es) in {result.seconds:.1f} s: "
           f"{len(result.history)} epoch(s), stopped by {result.stop_reason}; best epoch {result.best_epoch}"
           f"{': ' + summary if summary else ''}; saved to {args.out}")
     return 0

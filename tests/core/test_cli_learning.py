@@ -115,3 +115,29 @@ def test_flags_build_the_train_config():
     args = parser.parse_args(["train", "x.obj", "--lr-schedule", "cosine", "--select-by", "val_f1", "--out", "m"])
     c = build_config(args)
     assert (c.lr_schedule, c.select_by) == ("cosine", "val_f1")
+
+
+def test_train_init_fine_tunes_from_a_model_and_keeps_its_network(data, model_dir, tmp_path, capsys):
+    out = tmp_path / "ft"
+    assert main(["train", str(data), "--init", str(model_dir), "--epochs", "1", "--lr", "0.001",
+                 "--out", str(out)]) == 0
+    assert f"from {model_dir}" in capsys.readouterr().out
+    doc = json.loads((out / "model.json").read_text())
+    base = json.loads((model_dir / "model.json").read_text())
+    assert doc["model"] == base["model"] and doc["features"] == base["features"]  # not the fast default's
+    assert doc["metadata"]["fine_tuned_from"]["train_config"] == base["metadata"]["train_config"]
+    assert doc["metadata"]["train_config"]["lr"] == 0.001
+
+
+def test_train_init_refuses_to_change_the_network(data, model_dir, tmp_path, capsys):
+    assert main(["train", str(data), "--init", str(model_dir), "--hidden", "4", "--out", str(tmp_path / "x")]) == 2
+    assert "fine-tuning keeps that model's network; drop --hidden" in capsys.readouterr().err
+    from core.config import FeatureConfig, ModelConfig, TrainConfig
+    cfg = TrainConfig(features=FeatureConfig(vertex=("position",), edge=("dihedral",)),
+                      model=ModelConfig(arch="gcn", hidden=4, layers=1), max_epochs=1)
+    (tmp_path / "c.json").write_text(cfg.to_json())
+    assert main(["--quiet", "train", str(data), "--init", str(model_dir), "--config", str(tmp_path / "c.json"),
+                 "--out", str(tmp_path / "y")]) == 2
+    err = capsys.readouterr().err
+    assert f"--init {model_dir}: cannot fine-tune" in err
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
