@@ -168,8 +168,8 @@ class Ensemble:
         self.features = self.models[0].features
         self.metadata = self.models[0].metadata
 
-    def predict(self, mesh) -> np.ndarray:
-        return np.mean([predict(mesh, m) for m in self.models], axis=0).astype(np.float32)
+    def predict(self, mesh, orders: int = 1) -> np.ndarray:
+        return np.mean([predict(mesh, m, orders=orders) for m in self.models], axis=0).astype(np.float32)
 
     def facts(self) -> dict:
         """Training facts of the members side by side (epochs and kept epochs joined by '+', seconds summed)."""
@@ -183,10 +183,11 @@ class Ensemble:
                 "train_meshes": fs[0].get("train_meshes", 0), "members": len(fs), "cached": True}
 
 
-def probabilities(model, test_set) -> list[np.ndarray]:
+def probabilities(model, test_set, orders: int = 1) -> list[np.ndarray]:
+    """Seam probabilities of each mesh (``orders``: endpoint orders averaged, ``core.predict.predict``)."""
     if isinstance(model, Ensemble):
-        return [model.predict(m) for m, _ in test_set]
-    return [predict(m, model) for m, _ in test_set]
+        return [model.predict(m, orders) for m, _ in test_set]
+    return [predict(m, model, orders=orders) for m, _ in test_set]
 
 
 def detection(test_set, probs: list[np.ndarray], threshold: float = 0.5) -> dict:

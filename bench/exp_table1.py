@@ -49,15 +49,17 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
                models_dir=MODELS_DIR, model_prefix: str = "table1",
                max_epochs: int = 1000, retrain: bool = False, eval_only: bool = False,
                val_params: dict | None = None, ensemble: list | None = None, seed: int = 0,
-               initial=None, log=print) -> tuple[list[list], dict]:
+               initial=None, orders: int = 1, log=print) -> tuple[list[list], dict]:
     """Rows of Table 1 (``HEADER`` columns, artist row last) and the raw figures per row. ``val_params`` maps a
     model name (``PREFIX_ARCH``) to post-processing parameters chosen on the validation bodies
     (``exp_pp_sweep.best_params``); those rows also get their test figures with them (``app_val_params``).
     ``ensemble``: trained models (``exp_common.Ensemble`` members) for an extra row, ``ensemble``, that averages
     their probabilities; it is never trained here. ``initial``: a trained model the rows trained here start from
-    (``core.training.train``'s fine-tuning; only rows whose recipe has its features and network can use it)."""
+    (``core.training.train``'s fine-tuning; only rows whose recipe has its features and network can use it).
+    ``orders``: endpoint orders each model's probabilities are averaged over (``core.predict.predict``), on the
+    validation and the test bodies alike."""
     train_all, val, test = splits["train"], splits["val"], splits["test"]
-    rows, data = [], {"rows": {}, "params": params.to_dict()}
+    rows, data = [], {"rows": {}, "params": params.to_dict(), "orders": orders}
     for arch in tuple(archs) + (("ensemble",) if ensemble else ()):
         slow = arch in SLOW_ARCHS
         train_set = train_all[:slow_train] if slow else train_all[:n_train]
@@ -71,9 +73,9 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
             model, facts = cached_model(f"{model_prefix}_{arch}", train_set, val, config, retrain=retrain,
                                         models_dir=models_dir, any_config=eval_only, initial=initial)
         t = time.perf_counter()
-        probs = probabilities(model, test)
+        probs = probabilities(model, test, orders)
         det = detection(test, probs)
-        thr = best_f1_threshold([s for _, s in val], probabilities(model, val))
+        thr = best_f1_threshold([s for _, s in val], probabilities(model, val, orders))
         det_thr = detection(test, probs, thr)
         bpp, app, _ = bpp_app(test, probs, params)
         det_ends = ends_detection(test, probs, params)
@@ -200,6 +202,8 @@ def main() -> None:
     ap.add_argument("--sweeps", default="exp_pp_sweep",
                     help="comma-separated bench/exp_pp_sweep.py results (NAME of bench/results/NAME.json) whose "
                          "validation-chosen parameters are applied to their model's row")
+    ap.add_argument("--orders", type=int, default=1,
+                    help="endpoint orders each model is averaged over at prediction (2 = both orders of every edge)")
     ap.add_argument("--init", help="model name (bench/data/exp_models/NAME, else bench/models/NAME) whose weights the "
                                    "rows trained here start from (the tuned-deep-ft recipes continue a 6-layer run)")
     args = ap.parse_args()
@@ -213,7 +217,7 @@ def main() -> None:
                             eval_only=args.eval_only, val_params=swept_params(names=args.sweeps.split(",")),
                             ensemble=[load_model(model_folder(n)) for n in args.ensemble.split(",")]
                             if args.ensemble else None, seed=args.seed,
-                            initial=load_model(model_folder(args.init)) if args.init else None)
+                            initial=load_model(model_folder(args.init)) if args.init else None, orders=args.orders)
     test = splits["test"]
     n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))
     wall = time.perf_counter() - t0
@@ -235,7 +239,9 @@ def main() -> None:
         "3-4x slower per step on these loaded cores) under `nice -n 10`. 'epochs (best)' = epochs run "
         "(the epoch whose weights were kept: lowest validation loss, or highest validation F1 for the tuned "
         "recipe).", "",
-        "Detection: micro averages over the test bodies at threshold 0.5 (FPR with 3 decimals); 'TPR @ FPR<=0.04%' "
+        "Detection: micro averages over the test bodies at threshold 0.5 (FPR with 3 decimals)"
+        + (f", each model's probabilities averaged over {args.orders} endpoint orders (`core.predict.predict`, "
+           "`--orders`; validation likewise)" if args.orders > 1 else "") + "; 'TPR @ FPR<=0.04%' "
         "is the best ROC point whose FPR is at most the paper's best FPR (an oracle threshold, for reference); "
         "'val thr' is the threshold of best F1 on the validation bodies, and the '@val thr' columns apply it to the "
         "test bodies (no test information used). UV figures: mean over the test bodies of "

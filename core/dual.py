@@ -63,9 +63,12 @@ def line_graph_adjacency(mesh: Mesh) -> sp.csr_matrix:
     return adj
 
 
-def line_graph(mesh: Mesh, seed: int = 0) -> DualGraph:
-    """The line graph with a random endpoint order per node (seeded)."""
+def line_graph(mesh: Mesh, seed: int = 0, reverse: bool = False) -> DualGraph:
+    """The line graph with a random endpoint order per node (seeded); ``reverse`` swaps every node's order, so
+    ``seed`` and its reverse together show each edge in both orders."""
     flip = np.random.default_rng(seed).random(mesh.n_edges) < 0.5
+    if reverse:
+        flip = ~flip
     endpoints = np.where(flip[:, None], mesh.edges[:, ::-1], mesh.edges)
     return DualGraph("line", _edge_index(line_graph_adjacency(mesh)), np.arange(mesh.n_edges, dtype=np.int64),
                      np.ascontiguousarray(endpoints), mesh.n_edges)
@@ -83,10 +86,11 @@ def augmented_dual(mesh: Mesh) -> DualGraph:
                      endpoints, mesh.n_edges)
 
 
-def dual_graph(mesh: Mesh, kind: str = "line", seed: int = 0) -> DualGraph:
-    """The dual graph of ``kind`` (``"line"`` or ``"augmented"``); ``seed`` fixes the line graph's orders."""
+def dual_graph(mesh: Mesh, kind: str = "line", seed: int = 0, reverse: bool = False) -> DualGraph:
+    """The dual graph of ``kind`` (``"line"`` or ``"augmented"``); ``seed`` (and ``reverse``) fix the line graph's
+    orders."""
     if kind == "line":
-        return line_graph(mesh, seed)
+        return line_graph(mesh, seed, reverse)
     if kind == "augmented":
         return augmented_dual(mesh)
     raise GraphSeamError(f"unknown dual graph {kind!r}; choose one of {', '.join(DUAL_KINDS)}")

@@ -20,22 +20,27 @@ def register(sub) -> None:
     p.add_argument("--json", dest="json_out", help="write the report as JSON to this file")
     p.add_argument("--group", help="OBJ group to take from every file")
     p.add_argument("--threshold", type=float, default=0.5, help="seam when probability >= this (default 0.5)")
+    p.add_argument("--orders", type=int, default=1,
+                   help="average the model over this many endpoint orders (2 = both orders of every edge; "
+                        "default 1; costs that many predictions)")
     p.set_defaults(func=run)
 
 
-def evaluation_report(model, pairs, threshold: float = 0.5, progress=None) -> dict:
-    """``{tpr, fpr, accuracy, precision, f1, counts, threshold, per_mesh: [...]}`` for ``(Mesh, seams)`` pairs."""
+def evaluation_report(model, pairs, threshold: float = 0.5, progress=None, orders: int = 1) -> dict:
+    """``{tpr, fpr, accuracy, precision, f1, counts, threshold, orders, per_mesh: [...]}`` for ``(Mesh, seams)``
+    pairs (``orders``: ``core.predict.predict``'s)."""
     from ..predict import predict
     from ..progress import report
 
     per_mesh, counts = [], []
     for i, (mesh, seams) in enumerate(pairs):
-        c = confusion(seams, predict(mesh, model) >= threshold)
+        c = confusion(seams, predict(mesh, model, orders=orders) >= threshold)
         counts.append(c)
         per_mesh.append({"mesh": mesh.name, "edges": mesh.n_edges, "seam_edges": int(seams.sum()), **c, **rates(c)})
         report(progress, "eval", i + 1, len(pairs))
     total = summed(counts)
-    return {**rates(total), "counts": total, "threshold": threshold, "meshes": len(pairs), "per_mesh": per_mesh}
+    return {**rates(total), "counts": total, "threshold": threshold, "orders": orders, "meshes": len(pairs),
+            "per_mesh": per_mesh}
 
 
 def run(args) -> int:
@@ -44,7 +49,7 @@ def run(args) -> int:
     model = load_model(args.model)
     with ProgressBar(enabled=False if args.quiet else None) as bar:
         pairs = load_labelled(args.data, args.group, "evaluation", progress=bar)
-        result = evaluation_report(model, pairs, args.threshold, progress=bar)
+        result = evaluation_report(model, pairs, args.threshold, progress=bar, orders=args.orders)
     if args.json_out:
         atomic_write_json(args.json_out, result)
     name_w = max(len("mesh"), *(len(short_name(r["mesh"])) for r in result["per_mesh"]))

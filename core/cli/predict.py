@@ -15,6 +15,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="output .npz (keys: probabilities (E,), edges (E,2))")
     p.add_argument("--group", help="OBJ group to take (e.g. body)")
     p.add_argument("--threshold", type=float, default=0.5, help="for the printed seam count only (default 0.5)")
+    p.add_argument("--orders", type=int, default=1,
+                   help="average the model over this many endpoint orders (2 = both orders of every edge; "
+                        "default 1; costs that many predictions)")
     p.set_defaults(func=run)
 
 
@@ -31,7 +34,7 @@ def run(args) -> int:
 
     model = load_model(args.model)
     mesh = load_mesh(args.mesh, group=args.group)
-    probabilities = predict(mesh, model)
+    probabilities = predict(mesh, model, orders=args.orders)
     write_probabilities(args.out, mesh.edges, probabilities)
     n = int((probabilities >= args.threshold).sum())
     print(f"{mesh.n_edges} edges, {n} with seam probability >= {args.threshold:g}; wrote {args.out}")

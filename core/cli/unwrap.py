@@ -35,6 +35,9 @@ def register(sub) -> None:
                    help="the paper's per-threshold thinning and merge instead of the default threshold-nested one "
                         "(docs/postprocess.md)")
     p.add_argument("--quality", choices=("preview", "final"), default="final")
+    p.add_argument("--orders", type=int, default=1,
+                   help="with --model: average it over this many endpoint orders (2 = both orders of every edge; "
+                        "default 1; costs that many predictions)")
     p.add_argument("--out", required=True, help="output .obj or .glb/.gltf")
     p.add_argument("--report", help="write every figure to this JSON file")
     p.set_defaults(func=run)
@@ -111,7 +114,7 @@ def run(args) -> int:
     elif model is not None:
         from ..predict import predict
         t = time.perf_counter()
-        probabilities = predict(mesh, model)
+        probabilities = predict(mesh, model, orders=args.orders)
         seconds["predict"] = time.perf_counter() - t
     else:
         kind, values = read_seam_file(mesh, args.seams)

@@ -98,8 +98,9 @@ def test_table1_continues_a_run_from_the_initial_model(cubes):
     first = exp_common.train_timed(splits["train"], splits["val"], exp_common.config_for("tuned-deep", None,
                                                                                          max_epochs=1))[0]
     rows, data = exp_table1.run_table1(splits, ("tuned-deep-ft",), budget=None, models_dir=None, max_epochs=1,
-                                       initial=first, log=lambda *_: None)
+                                       initial=first, orders=2, log=lambda *_: None)
     assert rows[0][0] == exp_table1.NAMES["tuned-deep-ft"] and data["rows"]["tuned-deep-ft"]["lr"] == 2e-3
+    assert data["orders"] == 2
     with pytest.raises(GraphSeamError, match="initial model.s network"):  # a 3-layer model cannot seed 6 layers
         exp_table1.run_table1(splits, ("tuned-deep-ft",), budget=None, models_dir=None, max_epochs=1,
                               initial=exp_common.train_timed(splits["train"], splits["val"],

@@ -141,3 +141,20 @@ def test_train_init_refuses_to_change_the_network(data, model_dir, tmp_path, cap
     err = capsys.readouterr().err
     assert f"--init {model_dir}: cannot fine-tune" in err
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_orders_average_the_model_over_both_endpoint_orders(data, model_dir, tmp_path):
+    from core.checkpoint import load_model
+    from core.predict import predict
+    out = tmp_path / "p.npz"
+    assert main(["--quiet", "predict", str(data / "cube0.obj"), "--model", str(model_dir), "--orders", "2",
+                 "--out", str(out)]) == 0
+    mesh, model = load_mesh(data / "cube0.obj"), load_model(model_dir)
+    with np.load(out) as z:
+        assert np.allclose(z["probabilities"], predict(mesh, model, orders=2), atol=1e-7)
+        assert not np.allclose(z["probabilities"], predict(mesh, model), atol=1e-7)
+    assert main(["--quiet", "eval", "--model", str(model_dir), str(data), "--orders", "2", "--json",
+                 str(tmp_path / "r.json")]) == 0
+    assert json.loads((tmp_path / "r.json").read_text())["orders"] == 2
+    assert main(["--quiet", "predict", str(data / "cube0.obj"), "--model", str(model_dir), "--orders", "0",
+                 "--out", str(out)]) == 2

@@ -53,3 +53,33 @@ def test_predict_does_not_change_training_mode_or_threads():
     threads = torch.get_num_threads()
     predict(uv_cube(2), model, threads=1)
     assert model.network.training and torch.get_num_threads() == threads
+
+
+def test_averaging_endpoint_orders_pairs_each_order_with_its_reverse():
+    import pytest
+
+    from core.errors import GraphSeamError
+    from core.predict import order_seeds
+
+    torch.manual_seed(2)
+    model = build_model(FEATURES, ModelConfig(arch="sage-mean", hidden=8, dual_seed=3))
+    mesh = uv_cube(3)
+    assert order_seeds(model.config, 4) == [(3, False), (3, True), (4, False), (4, True)]
+    a, b = dual_graph(mesh, "line", seed=3), dual_graph(mesh, "line", seed=3, reverse=True)
+    assert np.array_equal(a.endpoints, b.endpoints[:, ::-1])  # the reverse swaps every node's order
+    assert np.array_equal(np.sort(a.endpoints, axis=1), mesh.edges)
+
+    def one(d):
+        x = torch.from_numpy(node_features(mesh, FEATURES, d.endpoints, d.node_edge))
+        with torch.no_grad():
+            return torch.softmax(model.network.eval()(x, torch.from_numpy(d.edge_index)), 1)[:, 1].numpy()
+
+    assert np.array_equal(predict(mesh, model, orders=1), predict(mesh, model))
+    both = predict(mesh, model, orders=2)
+    assert both.dtype == np.float32 and np.allclose(both, (one(a) + one(b)) / 2, atol=1e-6)
+    assert not np.allclose(one(a), one(b), atol=1e-6)  # the orders do differ, so the average is not a no-op
+    with pytest.raises(GraphSeamError, match="orders must be at least 1"):
+        predict(mesh, model, orders=0)
+    aug = build_model(FEATURES, ModelConfig(arch="gcn", hidden=8, dual="augmented"))
+    assert order_seeds(aug.config, 4) == [(0, False)]  # the augmented dual holds both orders already
+    assert np.array_equal(predict(mesh, aug, orders=4), predict(mesh, aug))
