@@ -258,3 +258,14 @@ def test_cached_model_trains_once_then_loads_until_retrain(cubes, tmp_path):
     other = exp_common.config_for("gin", None, max_epochs=1)
     assert exp_common.cached_model("m", train_set, val_set, other, models_dir=tmp_path, any_config=True)[1]["cached"]
     assert exp_common.cached_model("m", train_set, val_set, other, models_dir=tmp_path)[1]["cached"] is False
+
+
+def test_orders_rows_measure_each_k_on_the_same_bodies(cubes, tiny_model):
+    import exp_orders
+    splits = {"train": cubes[:2], "val": cubes[2:3], "test": cubes[3:]}
+    one, two = (exp_orders.measure(tiny_model, splits, k) for k in (1, 2))
+    assert one["orders"] == 1 and two["orders"] == 2
+    single = exp_common.detection(splits["test"], exp_common.probabilities(tiny_model, splits["test"]))
+    assert one["detection"]["f1"] == pytest.approx(single["f1"])
+    rows = [exp_orders.row("tiny", r) for r in (one, two)]
+    assert all(len(r) == len(exp_orders.HEADER) for r in rows) and rows[1][1] == 2
