@@ -27,6 +27,9 @@ def register(sub) -> None:
                    help="skeleton distance in edges (default: the model's tuned setting, else 3)")
     p.add_argument("--min-shell-faces", type=int, default=None, help="merge shells smaller than this")
     p.add_argument("--no-dst", action="store_true", help="skip the Distortion Steiner Tree")
+    p.add_argument("--dst-mode", choices=("keep", "replace"), default=None,
+                   help="keep: DST only adds links between the seams (the default); replace: its tree may re-route "
+                        "them, as in the paper")
     p.add_argument("--max-gap", type=int, default=None,
                    help="close gaps of up to this many edges between open seam ends (default 2; 0 = off)")
     p.add_argument("--max-spur", type=int, default=None,
@@ -85,6 +88,8 @@ def command_line_params(args, model=None):
     changes = {k: v for k, v in given.items() if v is not None}
     if args.no_dst:
         changes["dst"] = False
+    if args.dst_mode is not None:
+        changes["dst_keep_seams"] = args.dst_mode == "keep"
     if args.paper_skeleton:
         changes["nested"] = False
     return replace(params, **changes)

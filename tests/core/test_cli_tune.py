@@ -66,6 +66,11 @@ def test_tune_stores_the_chosen_settings_and_unwrap_starts_from_them(data, fresh
                  "--threshold", "0.9", "--report", str(tmp_path / "b.json")]) == 0
     over = json.loads((tmp_path / "b.json").read_text())["postprocess"]
     assert over == {**carried.to_dict(), "threshold": 0.9}
+    flipped = "keep" if not carried.dst_keep_seams else "replace"
+    assert main(["--quiet", "unwrap", str(cube), "--model", str(fresh_model), "--out", str(tmp_path / "c.obj"),
+                 "--dst-mode", flipped, "--report", str(tmp_path / "c.json")]) == 0
+    mode = json.loads((tmp_path / "c.json").read_text())["postprocess"]
+    assert mode == {**carried.to_dict(), "dst_keep_seams": flipped == "keep"}
 
 
 def test_a_model_without_tuned_settings_unwraps_with_the_defaults(data, model_dir, tmp_path):
