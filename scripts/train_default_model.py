@@ -50,13 +50,17 @@ def print_epoch(event) -> None:
           flush=True)
 
 
-def train_default(recipe: dict, progress=print_epoch, log=print):
+HISTORY_KEYS = ("loss", "val_loss", "val_f1")
+
+
+def train_default(recipe: dict, progress=print_epoch, log=print, cancel=None):
     """Train (and, with ``recipe["tune"]``, tune) the default model of ``recipe``. Returns ``(model, metadata,
-    (train, val, test) splits)``; the metadata holds the recipe, the training seconds and the held-out figures."""
+    (train, val, test) splits)``; the metadata holds the recipe, the training seconds, the held-out figures and
+    every epoch's loss, validation loss and validation F1 (``history``: what a re-run must reproduce)."""
     config = TrainConfig.from_dict(recipe["train"])
     train_set, val_set, test_set = demo_splits(recipe["demo"])
     t = time.perf_counter()
-    result = train(train_set, val_set, config, progress=progress)
+    result = train(train_set, val_set, config, progress=progress, cancel=cancel)
     seconds = time.perf_counter() - t
     model = result.model
     test = rates(summed(confusion(s, predict(m, model) >= config.threshold) for m, s in test_set))
@@ -67,6 +71,7 @@ def train_default(recipe: dict, progress=print_epoch, log=print):
         "training_seconds": round(seconds, 1),
         "test_meshes": [m.name for m, _ in test_set],
         "test_metrics": test,
+        "history": [{k: h[k] for k in HISTORY_KEYS if k in h} for h in result.history],
     }
     log(f"best epoch {result.best_epoch} of {len(result.history)} ({result.stop_reason}), {seconds:.0f} s; "
         f"test TPR {test['tpr']:.4f} FPR {test['fpr']:.4f} F1 {test['f1']:.4f}")

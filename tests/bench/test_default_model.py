@@ -60,3 +60,46 @@ def test_every_benchmarked_recipe_is_a_valid_fixed_epoch_config(name):
     config = TrainConfig.from_dict(recipe["train"])
     assert config.max_seconds is None  # fixed epochs: the bundled model must be reproducible
     assert recipe["demo"] == bench_default_model.BUNDLED_2026_12["demo"]
+
+
+def test_the_bundled_models_held_out_figures_come_from_its_weights():
+    from core.metrics import confusion, rates, summed
+    from core.predict import predict
+
+    recipe = json.loads(DEFAULT_CONFIG.read_text())
+    model = load_model(BUNDLED)
+    _, _, test = demo_splits(recipe["demo"])
+    threshold = TrainConfig.from_dict(recipe["train"]).threshold
+    figures = rates(summed(confusion(s, predict(m, model) >= threshold) for m, s in test))
+    assert figures == pytest.approx(model.metadata["test_metrics"], abs=1e-9)
+
+
+def test_retraining_the_recipe_reproduces_the_bundled_models_first_epochs():
+    """The first epochs of a re-run match the bundled model's recorded history (the whole run takes minutes; the
+    same seeds, data and code give the same numbers epoch by epoch)."""
+    import torch
+
+    from core.progress import CancelToken
+    from train_default_model import train_default
+
+    recipe = json.loads(DEFAULT_CONFIG.read_text())
+    history = load_model(BUNDLED).metadata["history"]
+    token = CancelToken()
+
+    def stop_after_two(event):
+        if event.done >= 2:
+            token.cancel()
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)  # what scripts/train_default_model.py trains with
+    try:
+        _, meta, _ = train_default(dict(recipe, tune=False), progress=stop_after_two, log=lambda *_: None,
+                                   cancel=token)
+    finally:
+        torch.set_num_threads(threads)
+    again = meta["history"]
+    assert len(again) == 2
+    for a, b in zip(again, history[:2]):
+        assert set(a) == set(b)
+        for key in a:
+            assert a[key] == pytest.approx(b[key], rel=1e-5), key
