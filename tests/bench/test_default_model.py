@@ -99,7 +99,9 @@ def test_retraining_the_recipe_reproduces_the_bundled_models_first_epochs():
         torch.set_num_threads(threads)
     again = meta["history"]
     assert len(again) == 2
+    # Same seeds, data and code give the same numbers up to float summation order: the suite measured differences
+    # of 3e-5 (relative) in the validation loss on loaded cores, while another seed or recipe moves them by percent.
     for a, b in zip(again, history[:2]):
         assert set(a) == set(b)
         for key in a:
-            assert a[key] == pytest.approx(b[key], rel=1e-5), key
+            assert a[key] == pytest.approx(b[key], rel=1e-3), key
