@@ -42,7 +42,7 @@ def _chosen(data: dict, art: dict) -> str:
     best = best_params({**data, "artist": art})
     return ("none qualifies" if best is None else
             f"threshold {best.threshold}, skeleton distance {best.skeleton_distance}, seam ends "
-            f"{'on' if best.max_gap or best.max_spur else 'off'}, DST "
+            f"{'on' if best.seam_ends else 'off'}, DST "
             f"{'keeping' if best.dst_keep_seams else 'replacing'} seams (lowest validation area "
             "distortion among the settings with shells within 20 % of the artist's and none below the minimum)")
 

@@ -7,7 +7,7 @@ sliders); the stages are exposed separately for the benchmarks and the app's sta
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -68,6 +68,19 @@ class PostprocessParams:
             raise GraphSeamError(f"gap_min_probability must be in (0, 1], got {self.gap_min_probability}")
         if not (0.0 < float(self.dst_min_weight) <= 1.0):
             raise GraphSeamError(f"dst_min_weight must be in (0, 1], got {self.dst_min_weight}")
+
+    @property
+    def seam_ends(self) -> bool:
+        """Whether the seam-ends stage runs (it closes gaps or prunes stubs)."""
+        return self.max_gap > 0 or self.max_spur > 0
+
+    def with_seam_ends(self, on: bool) -> "PostprocessParams":
+        """These settings with the seam-ends stage on (keeping this gap and stub size where set, else the
+        defaults) or off (both sizes 0)."""
+        if not on:
+            return replace(self, max_gap=0, max_spur=0)
+        defaults = PostprocessParams()
+        return replace(self, max_gap=self.max_gap or defaults.max_gap, max_spur=self.max_spur or defaults.max_spur)
 
     def to_dict(self) -> dict:
         return to_versioned_dict(self, POSTPROCESS_SCHEMA_VERSION)

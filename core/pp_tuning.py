@@ -29,7 +29,7 @@ from .unwrap import UnwrapOptions, unwrap
 
 METADATA_KEY = "postprocess"
 DST_MODES = {"keep": True, "replace": False}  # key word -> PostprocessParams.dst_keep_seams
-ENDS_MODES = {"on": {}, "off": {"max_gap": 0, "max_spur": 0}}  # key word -> PostprocessParams fields
+ENDS_MODES = {"on": True, "off": False}  # key word -> PostprocessParams.seam_ends
 THRESHOLDS = (0.3, 0.5, 0.7)
 DISTANCES = (0, 2, 3)
 FIGURE_OPTIONS = UnwrapOptions(quality="final", pack=False)
@@ -43,16 +43,14 @@ def grid_params(threshold: float, distance: int, dst_mode: str, ends_mode: str,
     if dst_mode not in DST_MODES or ends_mode not in ENDS_MODES:
         raise GraphSeamError(f"unknown grid point {dst_mode!r}/{ends_mode!r}: DST mode is one of "
                              f"{', '.join(DST_MODES)}, seam ends one of {', '.join(ENDS_MODES)}")
-    ends = ENDS_MODES[ends_mode] or {"max_gap": base.max_gap or PostprocessParams().max_gap,
-                                     "max_spur": base.max_spur or PostprocessParams().max_spur}
-    return replace(base, threshold=float(threshold), skeleton_distance=int(distance),
-                   dst_keep_seams=DST_MODES[dst_mode], **ends)
+    return replace(base.with_seam_ends(ENDS_MODES[ends_mode]), threshold=float(threshold),
+                   skeleton_distance=int(distance), dst_keep_seams=DST_MODES[dst_mode])
 
 
 def grid_key(params: PostprocessParams) -> str:
     """The grid key of ``params`` (``"t/d/mode/ends"``)."""
     mode = "keep" if params.dst_keep_seams else "replace"
-    ends = "on" if params.max_gap or params.max_spur else "off"
+    ends = "on" if params.seam_ends else "off"
     return f"{params.threshold}/{params.skeleton_distance}/{mode}/{ends}"
 
 

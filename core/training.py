@@ -30,7 +30,7 @@ import copy
 import math
 import random
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
@@ -40,7 +40,7 @@ from .config import TrainConfig
 from .dual import edge_values
 from .errors import GraphSeamError
 from .metrics import confusion, rates, summed
-from .models import SeamModel, build_model
+from .models import SeamModel, build_model, resolve_arch
 from .predict import node_probabilities, prepare_graph
 from .progress import CancelToken, ProgressCallback, report
 
@@ -154,14 +154,16 @@ def _set_lr(optimizer: torch.optim.Optimizer, lr: float) -> None:
         group["lr"] = lr
 
 
-def _check_initial(initial: SeamModel, model: SeamModel) -> None:
-    """Raise :class:`GraphSeamError` naming what differs when ``initial`` cannot seed ``model``'s network."""
-    if initial.features.to_dict() != model.features.to_dict():
+def check_initial(initial: SeamModel, config: TrainConfig) -> None:
+    """Raise :class:`GraphSeamError` naming what differs when ``initial`` cannot seed the network ``config``
+    builds (its features and network configuration, ``arch="fast"`` resolved as :func:`build_model` does)."""
+    wanted = replace(config.model, arch=resolve_arch(config.model.arch))
+    if initial.features.to_dict() != config.features.to_dict():
         raise GraphSeamError(f"cannot fine-tune: the initial model was trained on features "
-                             f"{initial.features.to_dict()}, the config asks for {model.features.to_dict()}")
-    if initial.config.to_dict() != model.config.to_dict():
+                             f"{initial.features.to_dict()}, the config asks for {config.features.to_dict()}")
+    if initial.config.to_dict() != wanted.to_dict():
         raise GraphSeamError(f"cannot fine-tune: the initial model's network is {initial.config.to_dict()}, "
-                             f"the config asks for {model.config.to_dict()}")
+                             f"the config asks for {wanted.to_dict()}")
 
 
 def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: ProgressCallback | None = None,
@@ -174,6 +176,8 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
     start = time.perf_counter()
     if len(train_set) == 0:
         raise GraphSeamError("no training meshes")
+    if initial is not None:
+        check_initial(initial, config)
     seed_everything(config.seed)
     train_graphs = _prepare(train_set, config, "training set", seed_base=config.seed * 100_003 + 1)
     val_graphs = _prepare(val_set, config, "validation set", seed_base=None)
@@ -183,7 +187,6 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
     seed_everything(config.seed)
     model = build_model(config.features, config.model)
     if initial is not None:
-        _check_initial(initial, model)
         model.network.load_state_dict(copy.deepcopy(initial.network.state_dict()))
     network = model.network
     network.train()
@@ -270,4 +273,4 @@ def predicted_seams(mesh, model: SeamModel, threshold: float = 0.5) -> np.ndarra
     return predict(mesh, model) >= threshold
 
 
-__all__ = ["TrainResult", "evaluate_graphs", "node_probabilities", "predicted_seams", "seed_everything", "train"]
+__all__ = ["TrainResult", "check_initial", "evaluate_graphs", "node_probabilities", "predicted_seams", "seed_everything", "train"]

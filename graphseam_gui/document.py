@@ -166,8 +166,9 @@ class Document(QtCore.QObject):
         self._updates.put("model", model)
         self.model_dir = None if model_dir is None else Path(model_dir)
         tuned = pipeline.model_settings(model)
-        if tuned is not None and dataclasses.replace(self.settings, **tuned) != self.settings:
-            self.settings = dataclasses.replace(self.settings, **tuned)
+        moved = None if tuned is None else dataclasses.replace(self.settings, **tuned)
+        if moved is not None and moved != self.settings:
+            self.settings = moved
             self.settings_changed.emit()
             self.status.emit(f"the model's tuned settings: threshold {tuned['threshold']:g}, skeleton distance "
                              f"{tuned['skeleton_distance']}, min shell {tuned['min_shell_faces']} faces")

@@ -37,16 +37,14 @@ class SeamSettings:
     skeleton_distance: int = _PP_DEFAULTS.skeleton_distance
     min_shell_faces: int = _PP_DEFAULTS.min_shell_faces
     dst: bool = _PP_DEFAULTS.dst
-    seam_ends: bool = _PP_DEFAULTS.max_gap > 0 or _PP_DEFAULTS.max_spur > 0
+    seam_ends: bool = _PP_DEFAULTS.seam_ends
     quality: str = "preview"
     base: core_postprocess.PostprocessParams = _PP_DEFAULTS
 
     def postprocess_params(self) -> core_postprocess.PostprocessParams:
-        b = self.base
-        ends = ({"max_gap": b.max_gap or _PP_DEFAULTS.max_gap, "max_spur": b.max_spur or _PP_DEFAULTS.max_spur}
-                if self.seam_ends else {"max_gap": 0, "max_spur": 0})
-        return replace(b, threshold=float(self.threshold), skeleton_distance=int(self.skeleton_distance),
-                       min_shell_faces=int(self.min_shell_faces), dst=bool(self.dst), **ends)
+        return replace(self.base.with_seam_ends(self.seam_ends), threshold=float(self.threshold),
+                       skeleton_distance=int(self.skeleton_distance), min_shell_faces=int(self.min_shell_faces),
+                       dst=bool(self.dst))
 
 
 def default_settings() -> SeamSettings:
@@ -63,7 +61,7 @@ def model_settings(model) -> dict | None:
         return None
     return {"threshold": carried.threshold, "skeleton_distance": carried.skeleton_distance,
             "min_shell_faces": carried.min_shell_faces, "dst": carried.dst,
-            "seam_ends": carried.max_gap > 0 or carried.max_spur > 0, "base": carried}
+            "seam_ends": carried.seam_ends, "base": carried}
 
 
 # --- loading ---------------------------------------------------------------------------------------------------

@@ -72,14 +72,20 @@ def build_config(args) -> TrainConfig:
 
 def fine_tune_config(args, config: TrainConfig, initial) -> TrainConfig:
     """``config`` with the features and network of ``initial`` (``--init``). Flags that would change the network
-    are an error; a ``--config`` whose features or network differ is refused by ``core.training.train``."""
+    are an error, and so is a ``--config`` whose features or network differ (checked before any mesh is loaded)."""
+    from ..training import check_initial
+
     given = [flag for flag, v in (("--arch", None if args.arch == "fast" else args.arch), ("--hidden", args.hidden),
                                   ("--layers", args.layers), ("--dual", args.dual)) if v is not None]
     if given:
         raise GraphSeamError(f"--init {args.init}: fine-tuning keeps that model's network; drop {', '.join(given)}")
-    if args.config:
-        return config
-    return replace(config, features=initial.features, model=initial.config)
+    if not args.config:
+        return replace(config, features=initial.features, model=initial.config)
+    try:
+        check_initial(initial, config)
+    except GraphSeamError as exc:
+        raise GraphSeamError(f"--init {args.init}: {exc}") from None
+    return config
 
 
 def run(args) -> int:
@@ -105,12 +111,7 @@ def run(args) -> int:
         from ..checkpoint import save_model
         from ..training import train
 
-        try:
-            result = train(train_set, val_set, config, progress=bar, initial=initial)
-        except GraphSeamError as exc:
-            if initial is None or "cannot fine-tune" not in str(exc):
-                raise
-            raise GraphSeamError(f"--init {args.init}: {exc}") from None
+        result = train(train_set, val_set, config, progress=bar, initial=initial)
     metadata = {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                 "training_seconds": round(result.seconds, 3)}
     save_model(args.out, result.model, metadata)

@@ -67,6 +67,6 @@ def run(args) -> int:
     save_model(out, model)
     p = result.params
     print(f"stored in {out}: threshold {p.threshold}, skeleton distance {p.skeleton_distance}, seam ends "
-          f"{'on' if p.max_gap or p.max_spur else 'off'}, DST {'keeping' if p.dst_keep_seams else 're-routing'} "
+          f"{'on' if p.seam_ends else 'off'}, DST {'keeping' if p.dst_keep_seams else 're-routing'} "
           f"seams, min shell {p.min_shell_faces} faces")
     return 0

@@ -95,3 +95,13 @@ def test_property_raising_threshold_never_adds_seams_before_dst(seed, t1, dt):
     for s, cand in ((s1, a), (s2, b)):
         assert not (s & ~cand).any()
         assert one_edge_thick(g, s)
+
+
+def test_seam_ends_switch_keeps_set_sizes_and_restores_defaults():
+    from core.postprocess import PostprocessParams
+    off = PostprocessParams().with_seam_ends(False)
+    assert (off.max_gap, off.max_spur, off.seam_ends) == (0, 0, False)
+    on = off.with_seam_ends(True)
+    assert on == PostprocessParams() and on.seam_ends
+    wide = PostprocessParams(max_gap=4, max_spur=0).with_seam_ends(True)
+    assert (wide.max_gap, wide.max_spur) == (4, PostprocessParams().max_spur)
