@@ -4,7 +4,7 @@
 Timings are medians of ``--runs`` runs after one warm-up, all methods measured in the same run; the ratio column
 is GraphSeam's time over fast_simplification's. The peers (fast_simplification, igl.decimate) know nothing of UVs,
 so their outputs carry no seams; they are here for speed only. GraphSeam's seam figures are checked with
-:func:`core.decimate.seam_preservation_problems` (every output seam edge follows an input seam chain, junctions
+:func:`core.data.decimate.seam_preservation_problems` (every output seam edge follows an input seam chain, junctions
 and endpoints kept with their degree, shells unchanged).
 """
 
@@ -24,8 +24,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core.decimate import decimate, seam_preservation_problems  # noqa: E402
-from core.demo import demo_character  # noqa: E402
+from core.data.decimate import decimate, seam_preservation_problems  # noqa: E402
+from core.data.demo import demo_character  # noqa: E402
 from core.io import load_mesh  # noqa: E402
 from core.mesh import shell_labels  # noqa: E402
 from tables import write_table  # noqa: E402

@@ -2,7 +2,7 @@
 
 Each recipe is trained by ``scripts/train_default_model.py``'s own function (fixed epochs, seeded: reproducible),
 on the same 24 demo creatures, selected on the same 3 and measured on the same 3 held-out creatures: raw detection at
-threshold 0.5, then the seams after post-processing with the core defaults and with the settings ``core.pp_tuning``
+threshold 0.5, then the seams after post-processing with the core defaults and with the settings ``core.seams.tuning``
 chose on the validation creatures, against the creatures' labels (micro TPR / FPR / F1, mean area distortion and
 shells through ``quality="final"``, labels' own figures beside them), and the cold inference time on a demo
 creature. Usage::
@@ -27,10 +27,10 @@ sys.path.insert(0, str(ROOT / "scripts"))
 from train_default_model import DEFAULT_CONFIG, train_default  # noqa: E402
 
 from core import pp_tuning  # noqa: E402
-from core.config import FeatureConfig, TrainConfig  # noqa: E402
-from core.metrics import confusion, rates, summed  # noqa: E402
-from core.postprocess import PostprocessParams, postprocess  # noqa: E402
-from core.predict import predict  # noqa: E402
+from core.learn.config import FeatureConfig, TrainConfig  # noqa: E402
+from core.learn.metrics import confusion, rates, summed  # noqa: E402
+from core.seams.postprocess import PostprocessParams, postprocess  # noqa: E402
+from core.learn.predict import predict  # noqa: E402
 
 BUNDLED_2026_12 = {
     "demo": {"seed": 0, "train": 24, "val": 3, "test": 3},
@@ -104,10 +104,10 @@ def main() -> None:
     chosen = next((r["name"] for r in results if r["recipe"] == bundled), "none of these")
     lines = ["# The bundled default model: recipes side by side on the demo family", "",
              f"Machine: {machine_line()}; torch {torch.__version__}, 2 threads.", "",
-             "Data: `core.demo.demo_family(30, seed=0)`: creatures 0-23 train, 24-26 select the kept epoch (and tune "
+             "Data: `core.data.demo.demo_family(30, seed=0)`: creatures 0-23 train, 24-26 select the kept epoch (and tune "
              "the post-processing settings), 27-29 are held out and measured here (micro over their edges; UV "
-             "figures are means of `core.unwrap` with quality 'final'). 'raw' = the network at threshold 0.5; "
-             "'defaults' = `core.postprocess` with the core defaults; 'tuned' = with the settings `core.pp_tuning` "
+             "figures are means of `core.uv.unwrap` with quality 'final'). 'raw' = the network at threshold 0.5; "
+             "'defaults' = `core.seams.postprocess` with the core defaults; 'tuned' = with the settings `core.seams.tuning` "
              "chose on the validation creatures (grid key threshold/skeleton distance/DST mode/seam ends), which "
              "the model then carries. 'predict ms' = median of 5 cold predictions (features and dual graph built) "
              "on creature 27.",

@@ -21,7 +21,7 @@ import torch
 from learning_common import (body_split, evaluate, inference_ms, machine_note, pct, ten_k_face_mesh,
                              train_with_cpu_budget, write_table)
 
-from core.config import FeatureConfig, ModelConfig, TrainConfig, fast_default
+from core.learn.config import FeatureConfig, ModelConfig, TrainConfig, fast_default
 
 PAPER_FEATURES = FeatureConfig()
 RICH = FeatureConfig(vertex=("position", "normal", "gaussian_curvature"), edge=("dihedral", "length_ratio"))
@@ -88,7 +88,7 @@ def main() -> None:
              "",
              f"Machine: {machine_note()}",
              "",
-             f"Data: {args.train} generated MakeHuman bodies (core.family, seed 2026) for training, 2 for validation "
+             f"Data: {args.train} generated MakeHuman bodies (core.data.family, seed 2026) for training, 2 for validation "
              "(epoch selection), 4 held-out test bodies (26756 quads = 40134 edges each, 1133 seams). "
              "Test figures are micro averages at threshold 0.5; 'best TPR @ FPR<=0.1%' is the best ROC point over "
              "all test edges (the threshold that would meet the FPR bound). Inference: median of 5 runs after a "
@@ -130,7 +130,7 @@ def curve_lines(args, train_set, val_set, test_set, mesh_10k) -> list[str]:
     feats = "+".join(chosen.features.vertex + chosen.features.edge)
     lines = [f"# Fast default: quality versus training cost ({len(train_set)} training bodies)", "",
              f"Machine: {machine_note()}", "",
-             f"Recipe (`core.config.fast_default()`): {chosen.model.arch} -> {chosen.model.hidden}x"
+             f"Recipe (`core.learn.config.fast_default()`): {chosen.model.arch} -> {chosen.model.hidden}x"
              f"{chosen.model.layers}, features {feats}, lr {chosen.lr:g}, seam weight {chosen.seam_weight:g}, "
              f"{chosen.batch_meshes} mesh(es) per step. Each row is a separate seeded training run stopped at the "
              "first epoch end past its budget of process CPU seconds (the shared machine makes wall time "

@@ -44,13 +44,13 @@ def bench_mesh(tmp: Path, override: str | None):
         return Path(override), "given"
     base = ROOT.parent / "shared" / "data" / "makehuman" / "base" / "base.obj"
     if base.is_file():
-        from core.decimate import decimate
+        from core.data.decimate import decimate
 
         body = load_mesh(base, group="body")
         mesh = decimate(body, 10000, seed=0)
         what = "MakeHuman body decimated to 10000 faces (seams kept)"
     else:
-        from core.demo import demo_character
+        from core.data.demo import demo_character
 
         mesh = demo_character(0)
         what = "demo character (../shared/data absent)"
@@ -65,9 +65,9 @@ def model_dir(tmp: Path):
     bundled = pipeline.default_model_dir()
     if bundled is not None:
         return bundled, "bundled model"
-    from core.checkpoint import save_model
-    from core.config import FeatureConfig, ModelConfig
-    from core.models import build_model
+    from core.learn.checkpoint import save_model
+    from core.learn.config import FeatureConfig, ModelConfig
+    from core.learn.models import build_model
 
     path = tmp / "untrained"
     save_model(path, build_model(FeatureConfig(), ModelConfig()))

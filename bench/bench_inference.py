@@ -1,10 +1,10 @@
-"""Inference time of ``core.predict.predict`` on a 10k-face mesh (issue 2 target: <= 50 ms on 2 cores).
+"""Inference time of ``core.learn.predict.predict`` on a 10k-face mesh (issue 2 target: <= 50 ms on 2 cores).
 
 Measures each network shape of interest with freshly initialised weights (the cost does not depend on the weight
 values) on the MakeHuman base body decimated to about 10k faces. Reports the median of 5 runs after a warm-up:
 process CPU time with ONE torch thread (the work itself: with two threads on an oversubscribed machine the OpenMP
 threads spin while descheduled and inflate CPU time), and wall time with two threads (what a user of this shared
-machine saw). Cold = features and dual graph built in the call, warm = cached (``core.predict`` caches them per
+machine saw). Cold = features and dual graph built in the call, warm = cached (``core.learn.predict`` caches them per
 mesh object).
 
     python bench/bench_inference.py
@@ -19,9 +19,9 @@ import torch
 
 from learning_common import machine_note, ten_k_face_mesh, write_table
 
-from core.config import FeatureConfig, ModelConfig, fast_default
-from core.models import build_model
-from core.predict import _GRAPH_CACHE, predict
+from core.learn.config import FeatureConfig, ModelConfig, fast_default
+from core.learn.models import build_model
+from core.learn.predict import _GRAPH_CACHE, predict
 
 SHAPES = {
     "fast_default()": (fast_default().features, fast_default().model),

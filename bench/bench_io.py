@@ -18,7 +18,7 @@ from core.io import load_mesh  # noqa: E402
 from core.io.gltf import write_gltf  # noqa: E402
 from core.io.obj import write_obj  # noqa: E402
 from core.io.ply import write_ply  # noqa: E402
-from core.labels import load_seam_labels, save_seam_labels  # noqa: E402
+from core.seams.labels import load_seam_labels, save_seam_labels  # noqa: E402
 from tables import machine_line, median_seconds, write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"

@@ -22,8 +22,8 @@ import torch
 
 from learning_common import body_split, evaluate, inference_ms, machine_note, pct, write_table
 
-from core.config import ARCHITECTURES, paper_default
-from core.training import train
+from core.learn.config import ARCHITECTURES, paper_default
+from core.learn.training import train
 
 
 def main() -> None:

@@ -27,13 +27,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from core.decimate import decimate  # noqa: E402
+from core.data.decimate import decimate  # noqa: E402
 from core.io import load_mesh  # noqa: E402
 from core.mesh import shell_labels  # noqa: E402
-from core.metrics import tolerant_f1  # noqa: E402
-from core.postprocess import PostprocessParams, dst_seams, pre_dst_seams  # noqa: E402
-from core.skeleton import one_edge_thick  # noqa: E402
-from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
+from core.learn.metrics import tolerant_f1  # noqa: E402
+from core.seams.postprocess import PostprocessParams, dst_seams, pre_dst_seams  # noqa: E402
+from core.seams.skeleton import one_edge_thick  # noqa: E402
+from core.uv.unwrap import UnwrapOptions, unwrap  # noqa: E402
 from bench_unwrap import DATA, midpoint_subdivide, noisy_probabilities, table  # noqa: E402
 from tables import machine_line, write_table  # noqa: E402
 

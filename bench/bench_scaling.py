@@ -31,12 +31,12 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_unwrap import noisy_probabilities, table  # noqa: E402
 from core.io import load_mesh  # noqa: E402
-from core.postprocess import PostprocessParams, dst_seams, merge_small_shells  # noqa: E402
-from core.nested_seams import nested_seams  # noqa: E402
-from core.skeleton import seam_eligible, skeletonize  # noqa: E402
-from core.sparse_solve import PARDISO_MIN_UNKNOWNS, backend_for  # noqa: E402
+from core.seams.postprocess import PostprocessParams, dst_seams, merge_small_shells  # noqa: E402
+from core.seams.nested import nested_seams  # noqa: E402
+from core.seams.skeleton import seam_eligible, skeletonize  # noqa: E402
+from core.uv.sparse_solve import PARDISO_MIN_UNKNOWNS, backend_for  # noqa: E402
 from core.mesh import Mesh  # noqa: E402
-from core.unwrap import SLIM_WORK, UnwrapOptions, unwrap  # noqa: E402
+from core.uv.unwrap import SLIM_WORK, UnwrapOptions, unwrap  # noqa: E402
 from tables import machine_line, write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
@@ -97,7 +97,7 @@ def run_stages(mesh, p, params, measure):
     timed by ``unwrap`` itself (its report's ``seconds``) and measured as one for memory."""
     cand = measure("threshold", lambda: (p >= params.threshold) & seam_eligible(mesh))
     if params.nested:
-        # The default: one sweep thins and merges small shells (core.nested_seams); it is timed as "skeleton".
+        # The default: one sweep thins and merges small shells (core.seams.nested); it is timed as "skeleton".
         merged = measure("skeleton", lambda: nested_seams(mesh, p, cand, params.skeleton_distance,
                                                           params.min_shell_faces))
         measure("merge", lambda: merged)

@@ -1,4 +1,4 @@
-"""Speed of the seam-ends stage (``core.seam_ends`` via ``core.postprocess.ends_seams``) at 12.7k, 114k and 1.03M
+"""Speed of the seam-ends stage (``core.seams.ends`` via ``core.seams.postprocess.ends_seams``) at 12.7k, 114k and 1.03M
 faces, beside the stages before it, on bench_scaling's meshes (the MakeHuman female1605 proxy subdivided, noisy
 probabilities from its artist seams). The stage runs on the DST output, as in ``postprocess``.
 
@@ -21,8 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_scaling import DATA, SPLITS, subdivide  # noqa: E402
 from bench_unwrap import noisy_probabilities, table  # noqa: E402
 from core.io import load_mesh  # noqa: E402
-from core.postprocess import PostprocessParams, ends_seams, postprocess_stages  # noqa: E402
-from core.seam_ends import open_ends  # noqa: E402
+from core.seams.postprocess import PostprocessParams, ends_seams, postprocess_stages  # noqa: E402
+from core.seams.ends import open_ends  # noqa: E402
 from tables import machine_line, write_table  # noqa: E402
 
 HEADER = ["faces", "threshold + skeleton + merge ms", "dst ms", "seam ends ms (median)", "seam ends / whole",

@@ -8,7 +8,7 @@ after each post-processing stage (threshold, skeleton, small-shell merge, DST) t
 without one they are derived from the artist seams: high on seams, fading over two rings of neighbours, uniform
 noise, and a few gaps (patches where the probability is scaled down) so that the raw prediction is both thick and
 incomplete, as a network's is. The first mesh is the MakeHuman body decimated to 10000 faces with its seams kept
-(``core.decimate``), the "10k-face body" of the targets. Writes bench/results/unwrap.md.
+(``core.data.decimate``), the "10k-face body" of the targets. Writes bench/results/unwrap.md.
 """
 
 from __future__ import annotations
@@ -25,15 +25,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core.distortion import distortion_report  # noqa: E402
+from core.uv.distortion import distortion_report  # noqa: E402
 from core.io import load_mesh  # noqa: E402
 from core.mesh import Mesh, shell_labels, vertex_graph  # noqa: E402
-from core.postprocess import PostprocessParams, dst_seams, postprocess_stages, pre_dst_seams  # noqa: E402
-from core.skeleton import seam_eligible  # noqa: E402
-from core.unwrap import UnwrapOptions, unwrap  # noqa: E402
-from core.checkpoint import load_model  # noqa: E402
-from core.decimate import decimate  # noqa: E402
-from core.predict import predict  # noqa: E402
+from core.seams.postprocess import PostprocessParams, dst_seams, postprocess_stages, pre_dst_seams  # noqa: E402
+from core.seams.skeleton import seam_eligible  # noqa: E402
+from core.uv.unwrap import UnwrapOptions, unwrap  # noqa: E402
+from core.learn.checkpoint import load_model  # noqa: E402
+from core.data.decimate import decimate  # noqa: E402
+from core.learn.predict import predict  # noqa: E402
 from tables import machine_line, write_table  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
@@ -114,7 +114,7 @@ def xatlas_map(mesh: Mesh):
 
 def uv_map_figures(mesh: Mesh, corner_uvs: np.ndarray) -> dict:
     """Figures of an external UV map (the artist's or xatlas's): shells from its own seams."""
-    from core.distortion import seam_length
+    from core.uv.distortion import seam_length
     from core.mesh import seams_from_corner_uvs
     seams = seams_from_corner_uvs(mesh, corner_uvs)
     n, shell = shell_labels(mesh, seams)
@@ -216,7 +216,7 @@ def main() -> int:
     prox = DATA / "makehuman" / "proxymeshes"
     base = DATA / "makehuman" / "base" / "base.obj"
     if base.exists():
-        cases.append(("MakeHuman body decimated to 10000 faces (core.decimate, seams kept)",
+        cases.append(("MakeHuman body decimated to 10000 faces (core.data.decimate, seams kept)",
                       decimate(load_mesh(base, group="body"), 10000, seed=0)))
     if (prox / "female1605.obj").exists() and not args.quick:
         cases.append(("MakeHuman female1605 proxy, midpoint-subdivided once (12.7k faces)",

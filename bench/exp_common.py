@@ -1,8 +1,8 @@
 """Shared pieces of the paper-experiment scripts (bench/exp_*.py): MH10000 splits, training with a budget,
 seam-detection figures, UV figures before/after post-processing, markdown tables.
 
-Everything here calls the project's own functions (core.datasets, core.training, core.predict, core.metrics,
-core.postprocess, core.unwrap); nothing is re-implemented. Shapes: seams and probabilities are ``(E,)`` arrays over
+Everything here calls the project's own functions (core.data.datasets, core.learn.training, core.learn.predict, core.learn.metrics,
+core.seams.postprocess, core.uv.unwrap); nothing is re-implemented. Shapes: seams and probabilities are ``(E,)`` arrays over
 ``mesh.edges``.
 """
 
@@ -23,13 +23,13 @@ if str(ROOT) not in sys.path:
 
 import torch  # noqa: E402
 
-from core.checkpoint import load_model, save_model  # noqa: E402
-from core.config import FeatureConfig, ModelConfig, TrainConfig, fast_default, paper_default  # noqa: E402
-from core.metrics import best_tpr_at_fpr, confusion, rates, roc_points, summed  # noqa: E402
-from core.postprocess import PostprocessParams, postprocess_stages  # noqa: E402
-from core.pp_tuning import FIGURE_OPTIONS, mean_figures, uv_figures  # noqa: E402,F401  (the experiment scripts use them from here)
-from core.predict import predict  # noqa: E402
-from core.training import train  # noqa: E402
+from core.learn.checkpoint import load_model, save_model  # noqa: E402
+from core.learn.config import FeatureConfig, ModelConfig, TrainConfig, fast_default, paper_default  # noqa: E402
+from core.learn.metrics import best_tpr_at_fpr, confusion, rates, roc_points, summed  # noqa: E402
+from core.seams.postprocess import PostprocessParams, postprocess_stages  # noqa: E402
+from core.seams.tuning import FIGURE_OPTIONS, mean_figures, uv_figures  # noqa: E402,F401  (the experiment scripts use them from here)
+from core.learn.predict import predict  # noqa: E402
+from core.learn.training import train  # noqa: E402
 
 from tables import RESULTS, machine_line, write_table  # noqa: E402
 BENCH_DATA = ROOT / "bench" / "data"
@@ -43,7 +43,7 @@ SHARED_DATA = ROOT.parent / "shared" / "data"
 # The paper's best seam detection (GraphSAGE-LSTM on CG10000, Table 1), as fractions.
 PAPER_BEST = {"fpr": 0.0004, "tpr": 0.9856, "accuracy": 0.9990}
 
-# UV options used for every distortion figure in these experiments (core.pp_tuning's): SLIM-refined, not packed
+# UV options used for every distortion figure in these experiments (core.seams.tuning's): SLIM-refined, not packed
 # (the figures are per-shell scaled, so packing does not change them).
 UV_OPTIONS = FIGURE_OPTIONS
 
@@ -58,8 +58,8 @@ def pairs(meshes) -> list:
 
 
 def load_mh10000(dataset_dir: str | Path = MH10000_DIR) -> dict[str, list]:
-    """The three splits of a built MH10000 as ``{split: [(Mesh, seams)]}`` (core.datasets.load_split)."""
-    from core.datasets import load_split
+    """The three splits of a built MH10000 as ``{split: [(Mesh, seams)]}`` (core.data.datasets.load_split)."""
+    from core.data.datasets import load_split
 
     return {s: pairs(load_split(dataset_dir, s)) for s in ("train", "val", "test")}
 
@@ -96,7 +96,7 @@ def tuned_deep_finetune_w1_config() -> TrainConfig:
     return tuned_deep_finetune_config(seam_weight=1.0)
 
 
-RECIPES = {"fast": (fast_default, "core.config.fast_default()"),
+RECIPES = {"fast": (fast_default, "core.learn.config.fast_default()"),
            "tuned": (tuned_config, "bench/exp_common.tuned_config()"),
            "tuned-deep": (tuned_deep_config, "bench/exp_common.tuned_deep_config()"),
            "tuned-deep-ft": (tuned_deep_finetune_config, "bench/exp_common.tuned_deep_finetune_config()"),
@@ -117,7 +117,7 @@ def recipe_name(arch: str) -> str:
 
 
 def train_timed(train_set, val_set, config: TrainConfig, initial=None) -> tuple[object, dict]:
-    """Train (from ``initial``'s weights when given, ``core.training.train``); returns ``(model, facts)`` with epochs
+    """Train (from ``initial``'s weights when given, ``core.learn.training.train``); returns ``(model, facts)`` with epochs
     run, best epoch, stop reason and train seconds."""
     t = time.perf_counter()
     result = train(train_set, val_set, config, initial=initial)
@@ -184,7 +184,7 @@ class Ensemble:
 
 
 def probabilities(model, test_set, orders: int = 1) -> list[np.ndarray]:
-    """Seam probabilities of each mesh (``orders``: endpoint orders averaged, ``core.predict.predict``)."""
+    """Seam probabilities of each mesh (``orders``: endpoint orders averaged, ``core.learn.predict.predict``)."""
     if isinstance(model, Ensemble):
         return [model.predict(m, orders) for m, _ in test_set]
     return [predict(m, model, orders=orders) for m, _ in test_set]

@@ -1,9 +1,9 @@
 """Generalization: a model trained on MakeHuman bodies (MH10000's training split) tested on other tessellations of
 the same style (the four high-resolution MakeHuman proxies, as they are and decimated to 10000 faces with
-``core.decimate``) and on other artists' meshes in ../shared/data (other styles, so low figures are expected).
+``core.data.decimate``) and on other artists' meshes in ../shared/data (other styles, so low figures are expected).
 
-Figure: the tolerant F1 of shared/docs/metrics.md (``core.metrics.tolerant_f1``, k = 2 mean edge lengths of the
-reference mesh), of the thresholded predictions (0.5) and of the post-processed seams (``core.postprocess``
+Figure: the tolerant F1 of shared/docs/metrics.md (``core.learn.metrics.tolerant_f1``, k = 2 mean edge lengths of the
+reference mesh), of the thresholded predictions (0.5) and of the post-processed seams (``core.seams.postprocess``
 defaults), against the file's own UV seams; also the exact edge F1 (same mesh, so exact matching is possible).
 
 Usage::
@@ -23,10 +23,10 @@ import torch
 from exp_common import (MH10000_DIR, ROOT, SHARED_DATA, cached_model, config_for, load_mh10000, machine_note, md_table,
                         model_folder, pct, write_result)
 
-from core.checkpoint import load_model
-from core.metrics import confusion, rates, tolerant_f1
-from core.postprocess import PostprocessParams, postprocess
-from core.predict import predict
+from core.learn.checkpoint import load_model
+from core.learn.metrics import confusion, rates, tolerant_f1
+from core.seams.postprocess import PostprocessParams, postprocess
+from core.learn.predict import predict
 
 PROXIES = ("female_generic", "male_generic", "female_muscle_13442", "male_muscle_13290")
 OTHERS = ("makehuman/proxymeshes/female1605.obj", "keenan_crane/spot_triangulated.obj",
@@ -83,7 +83,7 @@ def run_generalization(model, groups: dict[str, list], params: PostprocessParams
 
 
 def load_groups(decimate_faces: int = 10000) -> dict[str, list]:
-    from core.decimate import decimate
+    from core.data.decimate import decimate
     from core.io import load_mesh
 
     proxies = [load_mesh(SHARED_DATA / "makehuman" / "proxymeshes" / f"{n}.obj") for n in PROXIES]
@@ -131,10 +131,10 @@ def main() -> None:
         f"Machine: {machine_note()}", "",
         f"Model: `{model.config.arch}` trained on {facts['train_meshes']} MH10000 training bodies (10000 faces each; "
         f"{facts['epochs']} epochs, {facts['train_seconds']:.0f} s; {folder.relative_to(ROOT)}). "
-        "Threshold 0.5; post-processed = `core.postprocess` with "
+        "Threshold 0.5; post-processed = `core.seams.postprocess` with "
         f"{params.to_dict()}. Tolerant F1: k = {K:g} mean edge lengths (of the file itself), "
         "shared/docs/metrics.md. The proxies reuse the hm08 UV layout on a different tessellation (26-28k "
-        "triangles); the decimated rows are the same proxies through `core.decimate.decimate(m, 10000, seed=0)`.",
+        "triangles); the decimated rows are the same proxies through `core.data.decimate.decimate(m, 10000, seed=0)`.",
         "", md_table(HEADER, rows), "",
         "## Target", "",
         f"- Proxies tolerant F1 >= 0.9 (mean over the 4 full-resolution proxies, threshold 0.5): {prox_f1:.3f} "

@@ -1,4 +1,4 @@
-"""Averaging a model over endpoint orders at prediction (``core.predict.predict(orders=K)``) on MH10000.
+"""Averaging a model over endpoint orders at prediction (``core.learn.predict.predict(orders=K)``) on MH10000.
 
 A line-graph node's features list its edge's two endpoints in a random order (fixed per mesh by a seed); training
 sees many orders, prediction one. ``orders=K`` averages K orders, each paired with its reverse. This script measures,
@@ -18,7 +18,7 @@ import torch
 from exp_common import (MH10000_DIR, PAPER_BEST, beats_paper, best_f1_threshold, detection, load_mh10000,
                         machine_note, md_table, model_folder, pct, probabilities, write_result)
 
-from core.checkpoint import load_model
+from core.learn.checkpoint import load_model
 
 HEADER = ["model", "orders", "FPR %", "TPR %", "Acc %", "val thr", "FPR % @val thr", "TPR % @val thr",
           "Acc % @val thr", "TPR % @ FPR<=0.04% (oracle)", "beats paper (@0.5 / @val thr)", "predict s per body"]
@@ -67,7 +67,7 @@ def main() -> None:
     text = "\n".join([
         "# Averaging over endpoint orders at prediction (MH10000 test bodies)", "", f"Machine: {machine_note()}", "",
         f"Data: `{args.data}`, {len(splits['val'])} validation and {len(splits['test'])} test bodies. Each row "
-        "averages the model's probabilities over K endpoint orders (`core.predict.predict(orders=K)`: order i is "
+        "averages the model's probabilities over K endpoint orders (`core.learn.predict.predict(orders=K)`: order i is "
         "seed dual_seed + i // 2, reversed for odd i; K = 1 is the single order every other table uses). The "
         "validation threshold is the best-F1 threshold on the validation bodies with the same K, applied to the "
         "test bodies. The oracle column is the best test ROC point with FPR at most the paper's, for reference. "

@@ -1,8 +1,8 @@
 """Post-processing parameters chosen on MH10000's *validation* bodies (never the test bodies) for a trained model:
-a small grid over threshold, skeleton distance, the seam-ends stage (``core.seam_ends``: close short gaps, prune
+a small grid over threshold, skeleton distance, the seam-ends stage (``core.seams.ends``: close short gaps, prune
 stubs; on or off) and the DST mode (keep the seams and only add links, or let DST replace seams), with shells,
 smallest shell and area distortion of the final unwrap, beside the artist's seams through the same unwrap. The grid
-and the choice are ``core.pp_tuning``'s, the same ``graphseam tune`` runs.
+and the choice are ``core.seams.tuning``'s, the same ``graphseam tune`` runs.
 
 Usage::
 
@@ -19,16 +19,16 @@ import torch
 from exp_common import (MH10000_DIR, ROOT, artist_figures, load_mh10000, machine_note, md_table, model_folder, num,
                         probabilities, write_result)
 
-from core import pp_tuning
-from core.checkpoint import load_model
-from core.postprocess import PostprocessParams
+from core.seams import tuning as pp_tuning
+from core.learn.checkpoint import load_model
+from core.seams.postprocess import PostprocessParams
 
 HEADER = ["threshold", "skeleton distance", "seam ends", "DST", "area distortion", "shells", "min shell",
           "shells < 25"]
 
 
 def sweep(pairs_, probs, **grid) -> tuple[list, dict]:
-    """Table rows and ``{"t/d/mode/ends": mean figures}`` over the grid (``core.pp_tuning.sweep``)."""
+    """Table rows and ``{"t/d/mode/ends": mean figures}`` over the grid (``core.seams.tuning.sweep``)."""
     data = pp_tuning.sweep(pairs_, probs, **grid)
     rows = []
     for key, figs in data.items():
@@ -48,7 +48,7 @@ def _chosen(data: dict, art: dict) -> str:
 
 
 def best_params(data: dict) -> PostprocessParams | None:
-    """The swept parameters ``core.pp_tuning.choose`` picks from a sweep's ``data`` (grid keys plus ``"artist"``):
+    """The swept parameters ``core.seams.tuning.choose`` picks from a sweep's ``data`` (grid keys plus ``"artist"``):
     lowest validation area distortion among those whose shell count is within 20 % of the artist's and that leave
     no shell below the minimum (None when none qualifies)."""
     key = pp_tuning.choose({k: f for k, f in data.items() if "/" in k}, data["artist"])

@@ -32,7 +32,7 @@ import torch
 from exp_common import (MH10000_DIR, detection, load_mh10000, machine_note, md_table, pct, probabilities,
                         train_timed, tuned_config, write_result)
 
-from core.config import FeatureConfig
+from core.learn.config import FeatureConfig
 
 HEADER = ["variant", "direction feature", "schedule / selection", "seam weight", "dropout", "epochs (kept)", "train s",
           "val F1 %", "FPR %", "TPR %", "Acc %", "F1 %"]

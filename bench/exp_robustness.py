@@ -2,13 +2,13 @@
 
 1. Five random splits: all MH10000 bodies pooled and re-split 93/3/3 (for the full 99) with five seeds; one model
    per split (same architecture and budget); mean +- std (population std over the 5) of test FPR/TPR/accuracy/F1.
-2. Augmented dataset: ``core.augment`` applied to each split separately (train, validation and test bodies each
+2. Augmented dataset: ``core.data.augment`` applied to each split separately (train, validation and test bodies each
    get their own noisy copies, so no copy of a test body is ever trained on); trained on originals + copies,
    tested on the augmented test split and on the original test split.
 3. 19 originals grown to 93: the first 19 training bodies plus noisy copies of them (74 copies, about 4 per body),
    tested on the original test split, beside a model trained on the 19 originals alone.
 
-Noise (core.augment): a fraction 0.3 of the vertices get N(0, 0.1^2) x mean edge length on each coordinate.
+Noise (core.data.augment): a fraction 0.3 of the vertices get N(0, 0.1^2) x mean edge length on each coordinate.
 
 Usage::
 
@@ -26,7 +26,7 @@ import torch
 from exp_common import (MH10000_DIR, config_for, detection, load_mh10000, machine_note, md_table, pairs, pct,
                         probabilities, recipe_name, train_timed, write_result)
 
-from core.augment import augment
+from core.data.augment import augment
 
 NOISE = {"fraction": 0.3, "mean": 0.0, "std": 0.1}
 HEADER = ["experiment", "train meshes", "test meshes", "epochs", "train s", "FPR %", "TPR %", "Acc %", "F1 %"]
@@ -146,7 +146,7 @@ def main() -> None:
         "the first ones of the split). Torch 1 thread under `nice -n 10`. Split seeds: permutation "
         "`default_rng([2026, s])` of the pooled "
         f"bodies, {n_val} validation, {n_test} test, the rest training. Augmentation noise: {NOISE} (std in mean "
-        "edge lengths, core.augment), seeds per split and body. Detection: micro figures at threshold 0.5.", "",
+        "edge lengths, core.data.augment), seeds per split and body. Detection: micro figures at threshold 0.5.", "",
         *sections, f"Whole run: {wall:.0f} s.", ""])
     data.update({"machine": machine_note(), "wall_seconds": wall})
     write_result("exp_robustness", text, data)

@@ -1,4 +1,4 @@
-"""The seam-ends stage (``core.seam_ends``) on MH10000: where a trained model's seam errors sit, and what the stage
+"""The seam-ends stage (``core.seams.ends``) on MH10000: where a trained model's seam errors sit, and what the stage
 does to them, on the validation and the test bodies side by side.
 
 1. Error structure at threshold 0.5: missed seam edges that touch an open seam end (a vertex with one seam edge,
@@ -28,10 +28,10 @@ import torch
 from exp_common import (MH10000_DIR, ROOT, artist_figures, bpp_app, load_mh10000, machine_note, md_table, model_folder,
                         num, pct, probabilities, write_result)
 
-from core.checkpoint import load_model
-from core.metrics import confusion, rates, summed
-from core.postprocess import PostprocessParams, ends_seams, threshold_seams
-from core.seam_ends import boundary_vertices, seam_degree
+from core.learn.checkpoint import load_model
+from core.learn.metrics import confusion, rates, summed
+from core.seams.postprocess import PostprocessParams, ends_seams, threshold_seams
+from core.seams.ends import boundary_vertices, seam_degree
 
 STRUCTURE_HEADER = ["split", "missed seam edges", "touching an open end", "between two open ends",
                     "median p (between two)", "false seam edges", "in dead-end branches", "in stubs <= 2 edges"]

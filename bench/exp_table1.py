@@ -4,7 +4,7 @@ For every architecture (GCN, GAT, GraphSAGE mean/pool/gcn/lstm, GIN; the paper's
 residuals, seam weight 100, Adam lr 5e-4, patience 50) and the fast default (``--arch fast``), train on MH10000's
 training split (selection by its validation split), then on the test split report FPR / TPR / accuracy (micro, at
 threshold 0.5), F1, average area distortion and shell count before post-processing (BPP: the thresholded seams)
-and after (APP: ``core.postprocess.postprocess`` with its defaults), plus the artist's seams through the same
+and after (APP: ``core.seams.postprocess.postprocess`` with its defaults), plus the artist's seams through the same
 unwrap. REDUCED to fit 2 shared cores: each row has a wall-clock training budget (the paper trains to early
 stopping) and GAT / SAGE-LSTM train on fewer meshes; the table states both per row.
 
@@ -27,9 +27,9 @@ from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, Ensemble, artist_fi
                         bpp_app, cached_model, config_for, detection, load_mh10000, machine_note, md_table,
                         model_folder, num, pct, probabilities, write_result)
 
-from core.checkpoint import load_model
-from core.metrics import confusion, rates, summed
-from core.postprocess import PostprocessParams, ends_seams, threshold_seams
+from core.learn.checkpoint import load_model
+from core.learn.metrics import confusion, rates, summed
+from core.seams.postprocess import PostprocessParams, ends_seams, threshold_seams
 from tables import RESULTS
 
 ALL_ARCHS = ("fast", "sage-mean", "gcn", "sage-gcn", "gin", "sage-pool", "gat", "sage-lstm")
@@ -55,8 +55,8 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
     (``exp_pp_sweep.best_params``); those rows also get their test figures with them (``app_val_params``).
     ``ensemble``: trained models (``exp_common.Ensemble`` members) for an extra row, ``ensemble``, that averages
     their probabilities; it is never trained here. ``initial``: a trained model the rows trained here start from
-    (``core.training.train``'s fine-tuning; only rows whose recipe has its features and network can use it).
-    ``orders``: endpoint orders each model's probabilities are averaged over (``core.predict.predict``), on the
+    (``core.learn.training.train``'s fine-tuning; only rows whose recipe has its features and network can use it).
+    ``orders``: endpoint orders each model's probabilities are averaged over (``core.learn.predict.predict``), on the
     validation and the test bodies alike."""
     train_all, val, test = splits["train"], splits["val"], splits["test"]
     rows, data = [], {"rows": {}, "params": params.to_dict(), "orders": orders}
@@ -111,7 +111,7 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
 
 
 def ends_detection(test_set, probs, params: PostprocessParams) -> dict:
-    """Micro detection figures of the thresholded seams after the seam-ends stage alone (``core.seam_ends``: short
+    """Micro detection figures of the thresholded seams after the seam-ends stage alone (``core.seams.ends``: short
     gaps closed, short stubs pruned; no skeleton, small-shell merge or DST), against the artist's seams."""
     counts = []
     for (mesh, truth), p in zip(test_set, probs):
@@ -232,7 +232,7 @@ def main() -> None:
            "in its metadata)." if args.init else ""), "",
         "Settings: the paper's (3 layers x 64, residual after every layer, seam weight 100, Adam lr 5e-4, patience "
         "50, features position + normal + Gaussian curvature, line graph); the fast default is "
-        "`core.config.fast_default()`. REDUCED: training stops at the wall-clock budget in the 'budget s' column "
+        "`core.learn.config.fast_default()`. REDUCED: training stops at the wall-clock budget in the 'budget s' column "
         f"(checked after each epoch) instead of only by early stopping; the rows train on the first "
         f"{args.train or n_tr} training bodies (column 'train meshes'), GAT and GraphSAGE-LSTM on the first "
         f"{args.slow_train} only (a step costs seconds on 2 shared cores). Torch runs 1 thread (2 threads measured "
@@ -240,13 +240,13 @@ def main() -> None:
         "(the epoch whose weights were kept: lowest validation loss, or highest validation F1 for the tuned "
         "recipe).", "",
         "Detection: micro averages over the test bodies at threshold 0.5 (FPR with 3 decimals)"
-        + (f", each model's probabilities averaged over {args.orders} endpoint orders (`core.predict.predict`, "
+        + (f", each model's probabilities averaged over {args.orders} endpoint orders (`core.learn.predict.predict`, "
            "`--orders`; validation likewise)" if args.orders > 1 else "") + "; 'TPR @ FPR<=0.04%' "
         "is the best ROC point whose FPR is at most the paper's best FPR (an oracle threshold, for reference); "
         "'val thr' is the threshold of best F1 on the validation bodies, and the '@val thr' columns apply it to the "
         "test bodies (no test information used). UV figures: mean over the test bodies of "
-        "`core.unwrap.unwrap(quality='final')` (LSCM + SLIM, per-shell scaled area distortion as in "
-        "shared/docs/metrics.md); BPP = the thresholded seams, APP = `core.postprocess.postprocess` with "
+        "`core.uv.unwrap.unwrap(quality='final')` (LSCM + SLIM, per-shell scaled area distortion as in "
+        "shared/docs/metrics.md); BPP = the thresholded seams, APP = `core.seams.postprocess.postprocess` with "
         f"{params.to_dict()}; 'min shell' is the smallest shell in faces over the test bodies.", "",
         md_table(HEADER, rows), "",
         "As trained (from each model's metadata): "
@@ -259,7 +259,7 @@ def main() -> None:
                    pct(r["app"]["detection"]["accuracy"]), pct(r["app"]["detection"]["f1"])]
                   for a, r in data["rows"].items()]), "",
         "The thresholded seams (at 0.5, and at the validation threshold 'val thr') after the seam-ends stage alone "
-        f"(`core.seam_ends`: gaps of up to {params.max_gap} edges between open seam ends closed when their "
+        f"(`core.seams.ends`: gaps of up to {params.max_gap} edges between open seam ends closed when their "
         f"geometric-mean probability is at least {params.gap_min_probability}, stubs of up to {params.max_spur} "
         f"edges below mean probability {params.spur_max_probability} pruned; no skeleton, merge or DST), against "
         "the artist's:", "",

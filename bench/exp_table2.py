@@ -1,11 +1,11 @@
 """Table 2 of the paper on MH10000: post-processing variants on the best Table 1 model's test predictions.
 
-Rows (all on the same probabilities, all flattened by ``core.unwrap.unwrap(quality='final')`` unless said):
+Rows (all on the same probabilities, all flattened by ``core.uv.unwrap.unwrap(quality='final')`` unless said):
 - thresholded seams (before post-processing);
 - DST alone: threshold -> small-shell merge -> Distortion Steiner Tree, no skeleton (``skeleton_distance=0``);
 - skeleton alone: threshold -> skeleton -> merge (``dst=False``);
 - skeleton + DST: the paper's stages with the skeleton and merge nested in the threshold;
-- skeleton + DST + seam ends: the project's default ``postprocess`` (``core.seam_ends`` after DST closes short gaps
+- skeleton + DST + seam ends: the project's default ``postprocess`` (``core.seams.ends`` after DST closes short gaps
   between open seam ends and prunes short stubs), and DST alone + seam ends;
 - the paper's per-threshold thinning and merge (``nested=False``), without and with DST, side by side;
 - skeleton + DST, then SLIM run longer (``slim_iterations=60``, tolerance 1e-5), the "more optimisation" refinement;
@@ -31,11 +31,11 @@ import torch
 from exp_common import (MH10000_DIR, RESULTS, UV_OPTIONS, load_mh10000, machine_note, md_table, model_folder, num,
                         probabilities, uv_figures, write_result)
 
-from core.checkpoint import load_model
-from core.cut import cut_mesh
-from core.distortion import distortion_report
+from core.learn.checkpoint import load_model
+from core.uv.cut import cut_mesh
+from core.uv.distortion import distortion_report
 from core.mesh import seams_from_corner_uvs, shell_labels
-from core.postprocess import PostprocessParams, postprocess_stages
+from core.seams.postprocess import PostprocessParams, postprocess_stages
 
 HEADER = ["variant", "area distortion", "shells", "min shell", "shells < min", "flips", "seam edges", "seconds"]
 

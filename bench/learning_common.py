@@ -14,8 +14,8 @@ sys.path.insert(0, str(ROOT))
 DATA = ROOT.parent / "shared" / "data" / "makehuman"
 
 from tables import RESULTS, machine_line, median_seconds, write_table  # noqa: E402,F401
-from core.metrics import best_tpr_at_fpr, confusion, rates, summed  # noqa: E402
-from core.predict import predict  # noqa: E402
+from core.learn.metrics import best_tpr_at_fpr, confusion, rates, summed  # noqa: E402
+from core.learn.predict import predict  # noqa: E402
 
 
 def machine_note() -> str:
@@ -23,8 +23,8 @@ def machine_note() -> str:
 
 
 def body_split(n_train: int, n_val: int, n_test: int, seed: int = 2026):
-    """Generated MakeHuman bodies (core.family): ``(train, val, test)`` lists of ``(Mesh, seams)``."""
-    from core.family import sample_bodies
+    """Generated MakeHuman bodies (core.data.family): ``(train, val, test)`` lists of ``(Mesh, seams)``."""
+    from core.data.family import sample_bodies
 
     bodies = sample_bodies(DATA / "base" / "base.obj", DATA / "targets", n_train + n_val + n_test, seed=seed)
     pairs = [(m, m.uv_seams.copy()) for m in bodies]
@@ -47,7 +47,7 @@ def evaluate(model, pairs, threshold: float = 0.5, max_fpr: float = 0.001) -> di
 
 def inference_ms(model, mesh, runs: int = 5) -> tuple[float, float]:
     """Median ms of ``predict`` on ``mesh``: (cold: graph and features built each time, warm: cached)."""
-    from core.predict import _GRAPH_CACHE
+    from core.learn.predict import _GRAPH_CACHE
 
     def cold():
         _GRAPH_CACHE.pop(mesh, None)
@@ -78,7 +78,7 @@ def train_with_cpu_budget(train_set, val_set, config, cpu_seconds: float):
     Returns ``(TrainResult, cpu seconds used, wall seconds)``.
     """
     from core.progress import CancelToken
-    from core.training import train
+    from core.learn.training import train
 
     token = CancelToken()
     start_cpu, start_wall = time.process_time(), time.perf_counter()

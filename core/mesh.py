@@ -5,7 +5,7 @@ indexed by :attr:`EdgeTopology.edges`: the sorted unique vertex pairs ``(i, j)``
 order. Other conventions are converted at the boundary, one function each:
 
 - libigl cut flags (``C[f, k]`` marks the edge ``F[f, k] -> F[f, (k+1) % 3]``): :func:`seams_to_cut_flags`;
-- the dual (line) graph: :mod:`core.dual`;
+- the dual (line) graph: :mod:`core.learn.dual`;
 - face-corner UVs to seams: :func:`seams_from_corner_uvs`.
 """
 

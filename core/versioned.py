@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, fields
 
-from .errors import GraphSeamError
+from core.errors import GraphSeamError
 
 
 def to_versioned_dict(settings, version: int) -> dict:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from PySide6 import QtCore, QtGui
 
-from core import edits
+from core.seams import edits
 from core.errors import GraphSeamError
 from core.mesh import Mesh
 
@@ -29,7 +29,7 @@ TOOLS = ("view", "add", "erase", "path", "brush", "brush_erase")
 
 
 class SeamEditCommand(QtGui.QUndoCommand):
-    """One :class:`core.edits.SeamEdit` on the undo stack (one click, path or brush stroke)."""
+    """One :class:`core.seams.edits.SeamEdit` on the undo stack (one click, path or brush stroke)."""
 
     def __init__(self, document: "Document", edit: edits.SeamEdit):
         super().__init__(edit.label)

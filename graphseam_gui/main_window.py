@@ -12,7 +12,7 @@ from pathlib import Path
 
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from core import edits
+from core.seams import edits
 from core.errors import GraphSeamError
 from core.io import MESH_SUFFIXES
 

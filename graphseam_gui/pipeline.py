@@ -15,8 +15,20 @@ from pathlib import Path
 
 import numpy as np
 
-from core import demo, export, labels, metrics, postprocess as core_postprocess, pp_tuning, unwrap as core_unwrap
-from core.config import TrainConfig, fast_default
+from core.data import demo
+
+from core.uv import export
+
+from core.seams import labels
+
+from core.learn import metrics
+
+from core.seams import postprocess as core_postprocess
+
+from core.seams import tuning as pp_tuning
+
+from core.uv import unwrap as core_unwrap
+from core.learn.config import TrainConfig, fast_default
 from core.errors import GraphSeamError, ModelError
 from core.io import load_mesh as core_load_mesh
 from core.io.atomic import atomic_write_json
@@ -31,7 +43,7 @@ _PP_DEFAULTS = core_postprocess.PostprocessParams()
 class SeamSettings:
     """What the app's controls set (defaults: the core's ``PostprocessParams``); ``quality`` is the unwrap
     quality of the live UV view (exports always use ``"final"``). ``base``: the post-processing fields no control
-    sets (e.g. whether DST may re-route seams): the model's tuned settings (``core.pp_tuning``) or the defaults."""
+    sets (e.g. whether DST may re-route seams): the model's tuned settings (``core.seams.tuning``) or the defaults."""
 
     threshold: float = _PP_DEFAULTS.threshold
     skeleton_distance: int = _PP_DEFAULTS.skeleton_distance
@@ -53,7 +65,7 @@ def default_settings() -> SeamSettings:
 
 
 def model_settings(model) -> dict | None:
-    """The :class:`SeamSettings` fields a model's tuned post-processing settings set (``core.pp_tuning``, written
+    """The :class:`SeamSettings` fields a model's tuned post-processing settings set (``core.seams.tuning``, written
     by ``graphseam tune``), for ``Document.set_settings``; None when the model carries none (the bundled default
     model): then the controls stay where the artist left them."""
     carried = pp_tuning.carried_params(model)
@@ -89,7 +101,7 @@ def demo_mesh(seed: int = 0) -> Mesh:
 
 
 def initial_labels(mesh: Mesh, sidecar: str | Path | None = None) -> np.ndarray | None:
-    """Seam labels of a freshly opened mesh (``core.labels.labels_for``): its sidecar, else its UV seams, else
+    """Seam labels of a freshly opened mesh (``core.seams.labels.labels_for``): its sidecar, else its UV seams, else
     None."""
     found = labels.labels_for(mesh, sidecar)
     return None if found is None else np.asarray(found, dtype=bool)
@@ -102,7 +114,7 @@ def load_model(model_dir: str | Path):
     model_dir = Path(model_dir)
     if not model_dir.is_dir():
         raise ModelError(f"{model_dir}: model folder not found")
-    from core import checkpoint  # torch: imported only where a model is used (the refine/export processes never)
+    from core import checkpoint  # torch: imported only where a model is used (the refine/export processes never
 
     return checkpoint.load_model(model_dir)
 
@@ -113,7 +125,7 @@ def default_model_dir() -> Path | None:
 
 def predict(mesh: Mesh, model) -> np.ndarray:
     """Seam probabilities ``(E,)`` float32 over ``mesh.edges``."""
-    from core import predict as core_predict
+    from core.learn import predict as core_predict
 
     probabilities = np.asarray(core_predict.predict(mesh, model), dtype=np.float32)
     if probabilities.shape != (mesh.n_edges,):
@@ -136,7 +148,7 @@ def predict_job(emit, mesh: Mesh, model) -> tuple[np.ndarray, float]:
 # --- post-processing and unwrapping ----------------------------------------------------------------------------
 
 def postprocess(mesh: Mesh, probabilities: np.ndarray, settings: SeamSettings) -> np.ndarray:
-    """Seams ``(E,)`` bool from probabilities, exactly as ``core.postprocess.postprocess`` gives them."""
+    """Seams ``(E,)`` bool from probabilities, exactly as ``core.seams.postprocess.postprocess`` gives them."""
     return np.asarray(core_postprocess.postprocess(mesh, probabilities, settings.postprocess_params()), dtype=bool)
 
 
@@ -179,7 +191,7 @@ def refine_job(emit, mesh: Mesh, seams: np.ndarray):
 
 
 def unwrap(mesh: Mesh, seams: np.ndarray, quality: str = "preview"):
-    """``core.unwrap.unwrap``: corner_uvs (F,3,2), shell_of_face, face_ratio, flipped, report."""
+    """``core.uv.unwrap.unwrap``: corner_uvs (F,3,2), shell_of_face, face_ratio, flipped, report."""
     return core_unwrap.unwrap(mesh, seams, core_unwrap.UnwrapOptions(quality=quality))
 
 
@@ -236,7 +248,7 @@ def shells(mesh: Mesh, seams: np.ndarray) -> tuple[int, np.ndarray]:
 # --- metrics ---------------------------------------------------------------------------------------------------
 
 def seam_metrics(seams: np.ndarray, truth: np.ndarray) -> dict:
-    """``core.metrics.rates`` (TPR, FPR, F1, ...) of ``seams`` against the labels ``truth``."""
+    """``core.learn.metrics.rates`` (TPR, FPR, F1, ...) of ``seams`` against the labels ``truth``."""
     return dict(metrics.rates(metrics.confusion(truth, seams)))
 
 
@@ -247,13 +259,13 @@ RETRAIN_DEFAULTS = {"max_epochs": 60, "patience": 15, "max_seconds": 120.0}
 
 
 def retrain_config(**overrides) -> TrainConfig:
-    """``core.config.fast_default()`` (the recipe chosen by benchmark for quick retrains), bounded by
+    """``core.learn.config.fast_default()`` (the recipe chosen by benchmark for quick retrains), bounded by
     :data:`RETRAIN_DEFAULTS`, with ``overrides`` on top."""
     return replace(fast_default(), **{**RETRAIN_DEFAULTS, **overrides})
 
 
 def train(train_set, val_set, config: TrainConfig, progress=None, cancel=None):
-    """``core.training.train``: returns its ``TrainResult`` (``result.cancelled`` set when cancelled).
+    """``core.learn.training.train``: returns its ``TrainResult`` (``result.cancelled`` set when cancelled).
 
     A background retrain leaves one core to the window: torch's intra-op pool is capped at ``cores - 1``
     while it runs, otherwise training saturates every core and the window stutters.
@@ -262,7 +274,7 @@ def train(train_set, val_set, config: TrainConfig, progress=None, cancel=None):
 
     import torch
 
-    from core import training
+    from core.learn import training
 
     previous = torch.get_num_threads()
     torch.set_num_threads(max(1, min(previous, (os.cpu_count() or 2) - 1)))
@@ -281,7 +293,7 @@ def retrain_job(emit, style_root: str, config: TrainConfig, cancel, model_dir: s
     active is what was saved, and the window does not load it on its thread), or ``("cancelled", None, None)``;
     nothing is written unless training finished.
     """
-    from core.style_set import StyleSet
+    from core.data.style_set import StyleSet
 
     pairs = StyleSet(style_root).training_pairs()
     train_set, val_set = (pairs[:-1], pairs[-1:]) if len(pairs) >= 3 else (pairs, [])
@@ -294,6 +306,6 @@ def retrain_job(emit, style_root: str, config: TrainConfig, cancel, model_dir: s
 
 
 def save_model(model_dir: str | Path, model, extra_metadata: dict | None = None) -> Path:
-    from core import checkpoint
+    from core.learn import checkpoint
 
     return checkpoint.save_model(model_dir, model, extra_metadata)

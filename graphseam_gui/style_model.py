@@ -1,7 +1,7 @@
 """The style set as the app sees it: entries, models, and the one-click retrain running in the background.
 
-A Qt wrapper over :class:`core.style_set.StyleSet` that emits signals when entries or models change and runs
-``core.training.train`` in a worker process (:func:`graphseam_gui.pipeline.retrain_job`) with progress events and
+A Qt wrapper over :class:`core.data.style_set.StyleSet` that emits signals when entries or models change and runs
+``core.learn.training.train`` in a worker process (:func:`graphseam_gui.pipeline.retrain_job`) with progress events and
 cancel. On a thread, training held the interpreter lock long enough to stall the window by 200-700 ms; in its own
 process it cannot, and a crash there cannot take the window down. A finished run is saved as a new model folder
 and becomes the document's model; a failed, crashed or cancelled run leaves the current model as it was.
@@ -15,7 +15,7 @@ import numpy as np
 from PySide6 import QtCore
 
 from core.errors import GraphSeamError
-from core.style_set import StyleSet
+from core.data.style_set import StyleSet
 
 from . import pipeline
 from .workers import CANCEL, ProcessWorker

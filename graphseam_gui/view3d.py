@@ -12,7 +12,7 @@ import pyvista as pv
 from matplotlib.colors import LinearSegmentedColormap
 from PySide6 import QtCore
 
-from core.edits import nearest_vertex
+from core.seams.edits import nearest_vertex
 
 from .colors import PROBABILITY_CMAP, bar_args, face_colors, space_bar_title
 from .plot_view import PlotView

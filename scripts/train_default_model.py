@@ -7,7 +7,7 @@ The recipe is scripts/default_model_config.json::
     {"demo": {"seed": S, "train": N, "val": M, "test": K}, "train": <TrainConfig JSON>, "tune": true}
 
 With ``"tune": true`` the post-processing settings are then chosen on the validation creatures
-(``core.pp_tuning``, what ``graphseam tune`` does) and stored in the model, so the app opens on them.
+(``core.seams.tuning``, what ``graphseam tune`` does) and stored in the model, so the app opens on them.
 
 Usage::
 
@@ -26,12 +26,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from core import pp_tuning  # noqa: E402
-from core.checkpoint import save_model  # noqa: E402
-from core.config import TrainConfig  # noqa: E402
-from core.demo import demo_family  # noqa: E402
-from core.metrics import confusion, rates, summed  # noqa: E402
-from core.predict import predict  # noqa: E402
-from core.training import train  # noqa: E402
+from core.learn.checkpoint import save_model  # noqa: E402
+from core.learn.config import TrainConfig  # noqa: E402
+from core.data.demo import demo_family  # noqa: E402
+from core.learn.metrics import confusion, rates, summed  # noqa: E402
+from core.learn.predict import predict  # noqa: E402
+from core.learn.training import train  # noqa: E402
 
 DEFAULT_CONFIG = ROOT / "scripts" / "default_model_config.json"
 
@@ -66,7 +66,7 @@ def train_default(recipe: dict, progress=print_epoch, log=print, cancel=None):
     test = rates(summed(confusion(s, predict(m, model) >= config.threshold) for m, s in test_set))
     metadata = {
         "description": "GraphSeam's bundled default model, trained on the procedural demo family "
-                       "(core.demo) by scripts/train_default_model.py",
+                       "(core.data.demo) by scripts/train_default_model.py",
         "recipe": recipe,
         "training_seconds": round(seconds, 1),
         "test_meshes": [m.name for m, _ in test_set],

@@ -10,7 +10,7 @@ import importlib
 import sys
 import warnings
 
-from ..errors import GraphSeamError
+from core.errors import GraphSeamError
 
 COMMAND_MODULES = ("info", "family", "train", "predict", "evaluate", "tune", "unwrap", "augment", "decimate",
                    "demo", "dataset")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..progress import report
-from .progressbar import ProgressBar
+from core.progress import report
+from core.cli.progressbar import ProgressBar
 
 
 def register(sub) -> None:
@@ -22,10 +22,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..augment import augment, check_augment_args
-    from ..family import body_obj_text
-    from ..io import load_mesh
-    from ..io.atomic import atomic_write_text
+    from core.data.augment import augment, check_augment_args
+    from core.data.family import body_obj_text
+    from core.io import load_mesh
+    from core.io.atomic import atomic_write_text
 
     check_augment_args(args.copies, args.fraction, args.mean, args.std)
     mesh = load_mesh(args.mesh, group=args.group)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .progressbar import ProgressBar
+from core.cli.progressbar import ProgressBar
 
 
 def register(sub) -> None:
@@ -18,8 +18,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..datasets import MH10000Config, build_mh10000
-    from ..errors import GraphSeamError
+    from core.data.datasets import MH10000Config, build_mh10000
+    from core.errors import GraphSeamError
 
     if args.count < 3:
         raise GraphSeamError(f"--count must be at least 3 (train, validation and test), got {args.count}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .progressbar import ProgressBar
+from core.cli.progressbar import ProgressBar
 
 
 def register(sub) -> None:
@@ -18,10 +18,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..decimate import decimate
-    from ..errors import GraphSeamError
-    from ..io import load_mesh
-    from ..io.obj import write_obj
+    from core.data.decimate import decimate
+    from core.errors import GraphSeamError
+    from core.io import load_mesh
+    from core.io.obj import write_obj
 
     if Path(args.out).suffix.lower() != ".obj":
         raise GraphSeamError(f"{args.out}: --out must be an .obj file")

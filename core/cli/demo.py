@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import GraphSeamError
-from ..io.atomic import atomic_write_text
-from ..progress import report
-from .progressbar import ProgressBar
+from core.errors import GraphSeamError
+from core.io.atomic import atomic_write_text
+from core.progress import report
+from core.cli.progressbar import ProgressBar
 
 
 def register(sub) -> None:
@@ -19,8 +19,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..demo import demo_character
-    from ..family import body_obj_text
+    from core.data.demo import demo_character
+    from core.data.family import body_obj_text
 
     if args.count < 1:
         raise GraphSeamError(f"--count must be at least 1, got {args.count}")

@@ -1,16 +1,16 @@
 """``graphseam eval --model DIR DATA... [--json OUT]``: seam-detection metrics of a model on labelled meshes.
 
-Figures are those of ``../shared/docs/metrics.md`` (core.metrics): micro TPR, FPR, accuracy, precision and F1 over
+Figures are those of ``../shared/docs/metrics.md`` (core.learn.metrics): micro TPR, FPR, accuracy, precision and F1 over
 all meshes (counts summed), and the same per mesh.
 """
 
 from __future__ import annotations
 
 
-from ..io.atomic import atomic_write_json
-from ..metrics import confusion, rates, summed
-from .learning_data import load_labelled, short_name
-from .progressbar import ProgressBar
+from core.io.atomic import atomic_write_json
+from core.learn.metrics import confusion, rates, summed
+from core.cli.learning_data import load_labelled, short_name
+from core.cli.progressbar import ProgressBar
 
 
 def register(sub) -> None:
@@ -28,9 +28,9 @@ def register(sub) -> None:
 
 def evaluation_report(model, pairs, threshold: float = 0.5, progress=None, orders: int = 1) -> dict:
     """``{tpr, fpr, accuracy, precision, f1, counts, threshold, orders, per_mesh: [...]}`` for ``(Mesh, seams)``
-    pairs (``orders``: ``core.predict.predict``'s)."""
-    from ..predict import predict
-    from ..progress import report
+    pairs (``orders``: ``core.learn.predict.predict``'s)."""
+    from core.learn.predict import predict
+    from core.progress import report
 
     per_mesh, counts = [], []
     for i, (mesh, seams) in enumerate(pairs):
@@ -44,7 +44,7 @@ def evaluation_report(model, pairs, threshold: float = 0.5, progress=None, order
 
 
 def run(args) -> int:
-    from ..checkpoint import load_model
+    from core.learn.checkpoint import load_model
 
     model = load_model(args.model)
     with ProgressBar(enabled=False if args.quiet else None) as bar:

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..family import write_family
-from .progressbar import ProgressBar
+from core.data.family import write_family
+from core.cli.progressbar import ProgressBar
 
 
 def register(sub) -> None:
@@ -18,7 +18,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..errors import GraphSeamError
+    from core.errors import GraphSeamError
 
     if args.count < 1:
         raise GraphSeamError(f"--count must be at least 1, got {args.count}")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 
-from ..io import load_mesh
-from ..mesh import Mesh, mesh_components, shell_labels
+from core.io import load_mesh
+from core.mesh import Mesh, mesh_components, shell_labels
 
 
 def mesh_info(mesh: Mesh) -> dict:

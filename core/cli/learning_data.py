@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import GraphSeamError, MeshError
-from ..io import find_mesh_files, load_mesh
-from ..progress import report
+from core.errors import GraphSeamError, MeshError
+from core.io import find_mesh_files, load_mesh
+from core.progress import report
 
 
 def seam_labels(mesh, path) -> np.ndarray:
@@ -17,7 +17,7 @@ def seam_labels(mesh, path) -> np.ndarray:
     Raises :class:`MeshError` naming the file when it has neither (training and evaluation need labels).
     """
     try:
-        from ..labels import labels_for
+        from core.seams.labels import labels_for
     except ImportError:  # the sidecar reader is optional: fall back to UV seams
         labels_for = None
     labels = labels_for(mesh) if labels_for is not None else (mesh.uv_seams.copy() if mesh.has_uvs else None)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..io import load_mesh
-from ..io.atomic import atomic_path
+from core.io import load_mesh
+from core.io.atomic import atomic_path
 
 
 def register(sub) -> None:
@@ -29,8 +29,8 @@ def write_probabilities(path, edges: np.ndarray, probabilities: np.ndarray) -> N
 
 
 def run(args) -> int:
-    from ..checkpoint import load_model
-    from ..predict import predict
+    from core.learn.checkpoint import load_model
+    from core.learn.predict import predict
 
     model = load_model(args.model)
     mesh = load_mesh(args.mesh, group=args.group)

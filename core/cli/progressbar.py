@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from ..progress import ProgressEvent
+from core.progress import ProgressEvent
 
 
 class ProgressBar:

@@ -8,11 +8,11 @@ from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..config import (ARCHITECTURES, DUAL_KINDS, LR_SCHEDULES, SELECT_BY, ConfigError, TrainConfig, fast_default,
+from core.learn.config import (ARCHITECTURES, DUAL_KINDS, LR_SCHEDULES, SELECT_BY, ConfigError, TrainConfig, fast_default,
                       paper_default)
-from ..errors import GraphSeamError
-from .learning_data import load_labelled, short_name, split_holdout
-from .progressbar import ProgressBar
+from core.errors import GraphSeamError
+from core.cli.learning_data import load_labelled, short_name, split_holdout
+from core.cli.progressbar import ProgressBar
 
 
 def register(sub) -> None:
@@ -73,7 +73,7 @@ def build_config(args) -> TrainConfig:
 def fine_tune_config(args, config: TrainConfig, initial) -> TrainConfig:
     """``config`` with the features and network of ``initial`` (``--init``). Flags that would change the network
     are an error, and so is a ``--config`` whose features or network differ (checked before any mesh is loaded)."""
-    from ..training import check_initial
+    from core.learn.training import check_initial
 
     given = [flag for flag, v in (("--arch", None if args.arch == "fast" else args.arch), ("--hidden", args.hidden),
                                   ("--layers", args.layers), ("--dual", args.dual)) if v is not None]
@@ -92,7 +92,7 @@ def run(args) -> int:
     config = build_config(args)
     initial = None
     if args.init:
-        from ..checkpoint import load_model
+        from core.learn.checkpoint import load_model
         initial = load_model(args.init)
         config = fine_tune_config(args, config, initial)
     with ProgressBar(enabled=False if args.quiet else None) as bar:
@@ -108,8 +108,8 @@ def run(args) -> int:
                 else:
                     print("no --val given and only one mesh: training without validation (the training loss "
                           "selects the best epoch)", file=sys.stderr)
-        from ..checkpoint import save_model
-        from ..training import train
+        from core.learn.checkpoint import save_model
+        from core.learn.training import train
 
         result = train(train_set, val_set, config, progress=bar, initial=initial)
     metadata = {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),

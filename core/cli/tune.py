@@ -1,7 +1,7 @@
 """``graphseam tune MODEL DATA... [--out DIR] [--json OUT]``: choose a model's post-processing settings on
 labelled meshes and store them in the model.
 
-The grid and the rule are ``core.pp_tuning``'s: lowest mean area distortion among the settings whose shells are
+The grid and the rule are ``core.seams.tuning``'s: lowest mean area distortion among the settings whose shells are
 within 20 % of the labels' and that leave no shell below the minimum size. ``graphseam unwrap --model`` and the app
 then start from the stored settings; flags given on the command line still win. Use meshes the model was not
 trained on (e.g. its validation meshes).
@@ -11,10 +11,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import GraphSeamError
-from ..io.atomic import atomic_write_json
-from .learning_data import load_labelled, short_name
-from .progressbar import ProgressBar
+from core.errors import GraphSeamError
+from core.io.atomic import atomic_write_json
+from core.cli.learning_data import load_labelled, short_name
+from core.cli.progressbar import ProgressBar
 
 
 def register(sub) -> None:
@@ -34,9 +34,9 @@ def register(sub) -> None:
 def run(args) -> int:
     from dataclasses import replace
 
-    from .. import pp_tuning
-    from ..checkpoint import load_model, save_model
-    from ..predict import predict
+    from core.seams import tuning as pp_tuning
+    from core.learn.checkpoint import load_model, save_model
+    from core.learn.predict import predict
 
     model = load_model(args.model)
     base = pp_tuning.params_for(model)

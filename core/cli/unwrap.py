@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import GraphSeamError, MeshError
-from ..io import load_mesh
-from ..mesh import Mesh
+from core.errors import GraphSeamError, MeshError
+from core.io import load_mesh
+from core.mesh import Mesh
 
 
 def register(sub) -> None:
@@ -52,7 +52,7 @@ def read_seam_file(mesh: Mesh, path: str | Path) -> tuple[str, np.ndarray]:
     if not path.is_file():
         raise MeshError(path, "file not found")
     if path.suffix.lower() == ".json":
-        from ..labels import load_seam_labels
+        from core.seams.labels import load_seam_labels
         return "seams", load_seam_labels(mesh, path)
     try:
         with np.load(path, allow_pickle=False) as z:
@@ -76,11 +76,11 @@ def read_seam_file(mesh: Mesh, path: str | Path) -> tuple[str, np.ndarray]:
 
 
 def command_line_params(args, model=None):
-    """The post-processing settings of an unwrap: the model's tuned ones (``core.pp_tuning``, ``graphseam tune``)
+    """The post-processing settings of an unwrap: the model's tuned ones (``core.seams.tuning``, ``graphseam tune``)
     when it carries them, else the core defaults, with every flag given on the command line put over them."""
     from dataclasses import replace
 
-    from ..pp_tuning import params_for
+    from core.seams.tuning import params_for
 
     params = params_for(model)
     given = {"threshold": args.threshold, "skeleton_distance": args.skeleton_distance,
@@ -96,10 +96,10 @@ def command_line_params(args, model=None):
 
 
 def run(args) -> int:
-    from ..export import EXPORT_SUFFIXES, export_uv_map, write_report
-    from ..postprocess import postprocess_stages
-    from ..pp_tuning import carried_params
-    from ..unwrap import UnwrapOptions, unwrap
+    from core.uv.export import EXPORT_SUFFIXES, export_uv_map, write_report
+    from core.seams.postprocess import postprocess_stages
+    from core.seams.tuning import carried_params
+    from core.uv.unwrap import UnwrapOptions, unwrap
 
     out = Path(args.out)
     if out.suffix.lower() not in EXPORT_SUFFIXES:
@@ -107,7 +107,7 @@ def run(args) -> int:
     mesh = load_mesh(args.mesh, group=args.group)
     model = None
     if args.model:
-        from ..checkpoint import load_model
+        from core.learn.checkpoint import load_model
         model = load_model(args.model)
     params = command_line_params(args, model)
     seconds: dict[str, float] = {}
@@ -117,7 +117,7 @@ def run(args) -> int:
             raise MeshError(args.mesh, "--from-uv needs a mesh with texture coordinates (vt); this one has none")
         seams = mesh.uv_seams
     elif model is not None:
-        from ..predict import predict
+        from core.learn.predict import predict
         t = time.perf_counter()
         probabilities = predict(mesh, model, orders=args.orders)
         seconds["predict"] = time.perf_counter() - t

@@ -5,8 +5,8 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
-from ..errors import GraphSeamError, MeshError
-from ..mesh import Mesh
+from core.errors import GraphSeamError, MeshError
+from core.mesh import Mesh
 
 MESH_SUFFIXES = (".obj", ".ply", ".gltf", ".glb")
 
@@ -33,13 +33,13 @@ def load_mesh(path: str | Path, group: str | None = None) -> Mesh:
         raise MeshError(path, "--group applies to OBJ and glTF files only")
     try:
         if suffix == ".obj":
-            from .obj import read_obj
+            from core.io.obj import read_obj
             mesh = read_obj(path, group=group)
         elif suffix == ".ply":
-            from .ply import read_ply
+            from core.io.ply import read_ply
             mesh = read_ply(path)
         else:
-            from .gltf import read_gltf
+            from core.io.gltf import read_gltf
             mesh = read_gltf(path, group=group)
     except GraphSeamError:
         raise
@@ -47,7 +47,7 @@ def load_mesh(path: str | Path, group: str | None = None) -> Mesh:
             struct.error) as exc:
         # A reader missed a malformed case: still one clear error naming the file, never a traceback.
         raise MeshError(path, f"cannot be read as {suffix[1:].upper()} ({type(exc).__name__}: {exc})") from None
-    from .validate import validate_mesh
+    from core.io.validate import validate_mesh
     return validate_mesh(mesh, path)
 
 

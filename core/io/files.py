@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import MeshError
+from core.errors import MeshError
 
 
 def read_mesh_bytes(path: Path, allow_empty: bool = False) -> bytes:

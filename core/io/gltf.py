@@ -26,10 +26,10 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..errors import MeshError, warn_repair
-from ..mesh import Mesh
-from .atomic import atomic_write_bytes
-from .files import read_mesh_bytes
+from core.errors import MeshError, warn_repair
+from core.mesh import Mesh
+from core.io.atomic import atomic_write_bytes
+from core.io.files import read_mesh_bytes
 
 WELD_RELATIVE = 1e-7
 """Positions closer than this fraction of a mesh instance's bounding-box diagonal are welded into one vertex."""

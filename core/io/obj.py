@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeshError, warn_repair
-from ..mesh import Mesh
-from .atomic import atomic_write_text
-from .files import read_mesh_bytes
+from core.errors import MeshError, warn_repair
+from core.mesh import Mesh
+from core.io.atomic import atomic_write_text
+from core.io.files import read_mesh_bytes
 
 
 def _parse_index(token: str, count: int, path, lineno: int, what: str) -> int:

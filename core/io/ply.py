@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeshError, warn_repair
-from ..mesh import Mesh
-from .atomic import atomic_write_bytes
-from .files import read_mesh_bytes
+from core.errors import MeshError, warn_repair
+from core.mesh import Mesh
+from core.io.atomic import atomic_write_bytes
+from core.io.files import read_mesh_bytes
 
 _TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2", "ushort": "u2",
@@ -202,8 +202,8 @@ def read_ply(path: str | Path) -> Mesh:
     Raises:
         MeshError: unreadable file, not PLY, malformed header or data, bad indices, no faces, non-finite values.
     """
-    from .gltf import weld_positions
-    from .obj import _triangulate
+    from core.io.gltf import weld_positions
+    from core.io.obj import _triangulate
 
     path = Path(path)
     raw = read_mesh_bytes(path)
@@ -264,7 +264,7 @@ def read_ply(path: str | Path) -> Mesh:
 def _triangles_mesh(path: Path, positions: np.ndarray, faces: np.ndarray, table: dict, face_el: _Element,
                     by_name: dict) -> Mesh:
     """The all-triangles case, vectorized: same checks and repairs as the polygon path."""
-    from .gltf import weld_positions
+    from core.io.gltf import weld_positions
 
     n_v = len(positions)
     bad = np.flatnonzero((faces < 0).any(axis=1) | (faces >= n_v).any(axis=1))

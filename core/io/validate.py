@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import MeshError, warn_repair
-from ..mesh import Mesh
+from core.errors import MeshError, warn_repair
+from core.mesh import Mesh
 
 
 def validate_mesh(mesh: Mesh, path=None) -> Mesh:

@@ -17,8 +17,8 @@ import bench_default_model  # noqa: E402
 from train_default_model import DEFAULT_CONFIG, demo_splits  # noqa: E402
 
 from core import pp_tuning  # noqa: E402
-from core.checkpoint import load_model  # noqa: E402
-from core.config import TrainConfig  # noqa: E402
+from core.learn.checkpoint import load_model  # noqa: E402
+from core.learn.config import TrainConfig  # noqa: E402
 
 BUNDLED = ROOT / "resources" / "models" / "default"
 
@@ -63,8 +63,8 @@ def test_every_benchmarked_recipe_is_a_valid_fixed_epoch_config(name):
 
 
 def test_the_bundled_models_held_out_figures_come_from_its_weights():
-    from core.metrics import confusion, rates, summed
-    from core.predict import predict
+    from core.learn.metrics import confusion, rates, summed
+    from core.learn.predict import predict
 
     recipe = json.loads(DEFAULT_CONFIG.read_text())
     model = load_model(BUNDLED)

@@ -19,7 +19,7 @@ sys.path.insert(0, str(BENCH))
 
 from tests.core.learning_meshes import uv_cube  # noqa: E402
 from core.errors import GraphSeamError  # noqa: E402
-from core.postprocess import PostprocessParams  # noqa: E402
+from core.seams.postprocess import PostprocessParams  # noqa: E402
 
 import exp_common  # noqa: E402
 import exp_generalization  # noqa: E402
@@ -79,7 +79,7 @@ def test_table1_rows_and_columns(cubes):
 
 
 def test_ensemble_row_averages_its_members(cubes, tiny_model):
-    from core.predict import predict
+    from core.learn.predict import predict
     splits = {"train": cubes[:2], "val": cubes[2:3], "test": cubes[3:]}
     ens = exp_common.Ensemble([tiny_model, tiny_model])
     mesh = cubes[3][0]
@@ -93,7 +93,7 @@ def test_ensemble_row_averages_its_members(cubes, tiny_model):
 
 
 def test_table1_continues_a_run_from_the_initial_model(cubes):
-    """``--init``: the continuation rows start from the given model's weights (core.training's fine-tuning)."""
+    """``--init``: the continuation rows start from the given model's weights (core.learn.training's fine-tuning)."""
     splits = {"train": cubes[:2], "val": cubes[2:3], "test": cubes[3:]}
     first = exp_common.train_timed(splits["train"], splits["val"], exp_common.config_for("tuned-deep", None,
                                                                                          max_epochs=1))[0]
@@ -196,7 +196,7 @@ def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
         assert (ft.features, ft.model, ft.lr, ft.seam_weight) == (deep.features, deep.model, 2e-3, weight)
         assert replace(ft, lr=deep.lr, seam_weight=deep.seam_weight) == deep
     assert [exp_common.recipe_name(a) for a in ("fast", "tuned", "gin")] == [
-        "core.config.fast_default()", "bench/exp_common.tuned_config()", "the paper settings"]
+        "core.learn.config.fast_default()", "bench/exp_common.tuned_config()", "the paper settings"]
     assert "direction" not in v["base"].features.edge and "direction" in v["+direction"].features.edge
     assert (v["+cosine"].lr_schedule, v["+cosine"].select_by) == ("cosine", "val_f1")
     assert v["+direction"].model == v["base"].model == v["tuned"].model
@@ -232,7 +232,7 @@ def test_seam_ends_error_structure_counts_a_known_gap_and_stub(cubes, tiny_model
 
 
 def test_kept_experiment_models_are_found_after_the_cache_and_load(tmp_path):
-    from core.checkpoint import load_model
+    from core.learn.checkpoint import load_model
     # An empty cache falls back to the committed models; a model in the cache wins over them.
     folder = exp_common.model_folder("x48_tuned-deep", tmp_path)
     assert folder == exp_common.KEPT_MODELS_DIR / "x48_tuned-deep"

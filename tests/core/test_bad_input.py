@@ -12,7 +12,7 @@ import pytest
 from core.errors import MeshError, MeshRepairWarning
 from core.io import load_mesh
 from core.io.gltf import write_gltf
-from tests.core.test_gltf import seam_grid
+from tests.core.io.test_gltf import seam_grid
 
 ROOT = Path(__file__).resolve().parents[2]
 CLI_TIMEOUT = 120

@@ -20,9 +20,9 @@ def small_labelled_mesh(subdivisions: int = 2) -> tuple[Mesh, np.ndarray]:
 @pytest.fixture(scope="session")
 def tiny_model_dir(tmp_path_factory):
     """A model trained for one epoch on a small sphere (seconds): enough to drive the app's pipeline."""
-    from core.checkpoint import save_model
-    from core.config import TrainConfig
-    from core.training import train
+    from core.learn.checkpoint import save_model
+    from core.learn.config import TrainConfig
+    from core.learn.training import train
 
     mesh, labels = small_labelled_mesh()
     result = train([(mesh, labels)], [], TrainConfig(max_epochs=1, patience=1))
@@ -41,8 +41,8 @@ def app_home(tmp_path, monkeypatch):
 @pytest.fixture(scope="session")
 def tiny_settings(tiny_model_dir):
     """Settings whose threshold lets about 5% of the demo's edges through the (uncalibrated) tiny model."""
-    from core.checkpoint import load_model
-    from core.predict import predict
+    from core.learn.checkpoint import load_model
+    from core.learn.predict import predict
     from graphseam_gui import pipeline
 
     probabilities = predict(pipeline.demo_mesh(0), load_model(tiny_model_dir))

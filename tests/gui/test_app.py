@@ -300,8 +300,8 @@ def test_seam_ends_check_box_switches_the_stage(window):
 
 @pytest.mark.parametrize("dst", [True, False])
 def test_two_step_update_ends_on_exactly_the_postprocess_seams(dst):
-    """The app shows the seams before DST first; its last step is exactly ``core.postprocess.postprocess``."""
-    from tests.core.test_postprocess import noisy_probabilities
+    """The app shows the seams before DST first; its last step is exactly ``core.seams.postprocess.postprocess``."""
+    from tests.core.seams.test_postprocess import noisy_probabilities
 
     mesh = pipeline.demo_mesh(0)
     p = noisy_probabilities(mesh, mesh.uv_seams, seed=2)
@@ -315,8 +315,8 @@ def test_two_step_update_ends_on_exactly_the_postprocess_seams(dst):
 def test_a_model_with_tuned_settings_moves_the_controls_to_them(window, tiny_model_dir, tmp_path):
     """``graphseam tune`` stores settings in a model; opening it sets the sliders (and the fields without a
     control, such as DST re-routing), and a model without any leaves them where they are."""
-    from core import pp_tuning
-    from core.checkpoint import load_model, save_model
+    from core.seams import tuning as pp_tuning
+    from core.learn.checkpoint import load_model, save_model
 
     doc, controls = window.doc, window.controls
     model = load_model(tiny_model_dir)

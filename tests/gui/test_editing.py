@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from PySide6 import QtCore, QtWidgets
 
-from core import edits
+from core.seams import edits
 from graphseam_gui import recovery
 
 pytestmark = pytest.mark.gui

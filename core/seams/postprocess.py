@@ -1,0 +1,236 @@
+"""Seam probabilities to clean seams: threshold, skeletonize, merge small shells, Distortion Steiner Tree, seam ends.
+
+``postprocess(mesh, probabilities, params)`` is the one function the CLI and the app call (the app from live
+sliders); the stages are exposed separately for the benchmarks and the app's stats. See docs/postprocess.md.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from core.errors import GraphSeamError
+from core.mesh import Mesh, shell_labels
+from core.seams.nested import nested_seams
+from core.seams.ends import clean_seam_ends
+from core.seams.skeleton import seam_eligible, skeletonize
+from core.seams.steiner import distortion_steiner_tree
+from core.versioned import from_versioned_dict, to_versioned_dict
+
+POSTPROCESS_SCHEMA_VERSION = 1
+STAGES = ("threshold", "skeleton", "merge", "dst", "ends")
+
+
+@dataclass(frozen=True)
+class PostprocessParams:
+    """Post-processing settings (JSON-serializable via to_dict/from_dict).
+
+    Attributes:
+        threshold: edges with probability >= threshold are seam candidates.
+        skeleton_distance: skeleton distance in edges (0 = no thinning).
+        min_shell_faces: shells with fewer faces are merged into a neighbour (0 or 1 = keep all).
+        dst: run the Distortion Steiner Tree.
+        dst_min_weight: floor keeping the DST edge weight ``1 - |D_f1 - D_f2|`` positive.
+        dst_keep_seams: DST keeps the seams it is given and adds the tree's connecting edges (the interior seams
+            weigh almost nothing in the tree); False: the tree edges replace the interior seams, as in the paper.
+        nested: skeleton and small-shell merge nested in the threshold (``core.seams.nested``: raising the
+            threshold never adds a seam before DST); False runs the paper's per-threshold thinning
+            (``core.seams.skeleton``) and then :func:`merge_small_shells`.
+        max_gap: the seam-ends stage (``core.seams.ends``) closes gaps of at most this many edges at open seam
+            ends (0 = off).
+        gap_min_probability: a gap is closed only when the geometric mean probability of its edges is at least
+            this.
+        max_spur: the seam-ends stage removes stubs of at most this many edges (0 = off).
+    """
+
+    threshold: float = 0.5
+    skeleton_distance: int = 3
+    min_shell_faces: int = 25
+    dst: bool = True
+    dst_min_weight: float = 0.01
+    dst_keep_seams: bool = True
+    nested: bool = True
+    max_gap: int = 2
+    gap_min_probability: float = 0.05
+    max_spur: int = 2
+    spur_max_probability: float = 0.95
+
+    def __post_init__(self):
+        if not (0.0 <= float(self.threshold) <= 1.0):
+            raise GraphSeamError(f"threshold must be in [0, 1], got {self.threshold}")
+        if int(self.skeleton_distance) < 0 or int(self.min_shell_faces) < 0:
+            raise GraphSeamError("skeleton_distance and min_shell_faces must be >= 0")
+        if int(self.max_gap) < 0 or int(self.max_spur) < 0:
+            raise GraphSeamError("max_gap and max_spur must be >= 0")
+        if not (0.0 < float(self.gap_min_probability) <= 1.0):
+            raise GraphSeamError(f"gap_min_probability must be in (0, 1], got {self.gap_min_probability}")
+        if not (0.0 < float(self.dst_min_weight) <= 1.0):
+            raise GraphSeamError(f"dst_min_weight must be in (0, 1], got {self.dst_min_weight}")
+
+    @property
+    def seam_ends(self) -> bool:
+        """Whether the seam-ends stage runs (it closes gaps or prunes stubs)."""
+        return self.max_gap > 0 or self.max_spur > 0
+
+    def with_seam_ends(self, on: bool) -> "PostprocessParams":
+        """These settings with the seam-ends stage on (keeping this gap and stub size where set, else the
+        defaults) or off (both sizes 0)."""
+        if not on:
+            return replace(self, max_gap=0, max_spur=0)
+        defaults = PostprocessParams()
+        return replace(self, max_gap=self.max_gap or defaults.max_gap, max_spur=self.max_spur or defaults.max_spur)
+
+    def to_dict(self) -> dict:
+        return to_versioned_dict(self, POSTPROCESS_SCHEMA_VERSION)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "PostprocessParams":
+        return from_versioned_dict(cls, d, POSTPROCESS_SCHEMA_VERSION, "postprocess params")
+
+
+def check_probabilities(mesh: Mesh, probabilities) -> np.ndarray:
+    """``(E,)`` float64 probabilities in [0, 1], or a GraphSeamError saying what is wrong."""
+    p = np.asarray(probabilities, dtype=np.float64)
+    if p.shape != (mesh.n_edges,):
+        raise GraphSeamError(f"{mesh.name}: probabilities must have shape ({mesh.n_edges},) (one per canonical "
+                             f"edge), got {p.shape}")
+    if not np.isfinite(p).all():
+        raise GraphSeamError(f"{mesh.name}: probabilities contain NaN or infinite values")
+    if len(p) and (p.min() < 0 or p.max() > 1):
+        raise GraphSeamError(f"{mesh.name}: probabilities must lie in [0, 1] (got {p.min():.3g}..{p.max():.3g})")
+    return p
+
+
+def threshold_seams(mesh: Mesh, probabilities, threshold: float) -> np.ndarray:
+    """``(E,)`` bool seam candidates: probability >= threshold on edges that can be seams."""
+    p = check_probabilities(mesh, probabilities)
+    return (p >= threshold) & seam_eligible(mesh)
+
+
+def merge_small_shells(mesh: Mesh, seams: np.ndarray, min_faces: int,
+                       probabilities: np.ndarray | None = None) -> np.ndarray:
+    """Merge every shell with fewer than ``min_faces`` faces into the neighbour it shares the most seam edges
+    with (ties: the larger neighbour), by removing the seams between them; smallest shells first, repeated
+    until no small shell has a neighbour. Returns the new seams ``(E,)`` bool."""
+    seams = np.asarray(seams, dtype=bool) & mesh.topology.interior
+    if min_faces <= 1:
+        return seams
+    n, shell = shell_labels(mesh, seams)
+    size = np.bincount(shell, minlength=n).astype(np.int64)
+    if n <= 1 or size.min() >= min_faces:
+        return seams
+    ef = mesh.topology.edge_faces
+    se = np.flatnonzero(seams)
+    a, b = shell[ef[se, 0]], shell[ef[se, 1]]
+    sep = a != b
+    se, a, b = se[sep], a[sep], b[sep]
+    adj: list[dict[int, list[int]]] = [dict() for _ in range(n)]
+    for e, x, y in zip(se.tolist(), a.tolist(), b.tolist()):
+        adj[x].setdefault(y, []).append(e)
+        adj[y].setdefault(x, []).append(e)
+    size_l = size.tolist()
+    alive = [True] * n
+    out = seams.copy()
+    import heapq
+
+    heap = [(size_l[s], s) for s in range(n) if size_l[s] < min_faces]
+    heapq.heapify(heap)
+    while heap:
+        sz, s = heapq.heappop(heap)
+        if not alive[s] or sz != size_l[s] or size_l[s] >= min_faces or not adj[s]:
+            continue
+        t = max(adj[s], key=lambda k: (len(adj[s][k]), size_l[k], -k))
+        out[adj[s][t]] = False
+        # Fold s into t.
+        del adj[t][s]
+        for k, es in adj[s].items():
+            if k == t:
+                continue
+            del adj[k][s]
+            adj[t].setdefault(k, []).extend(es)
+            adj[k].setdefault(t, []).extend(es)
+        adj[s] = {}
+        alive[s] = False
+        size_l[t] += size_l[s]
+        if size_l[t] < min_faces:
+            heapq.heappush(heap, (size_l[t], t))
+    return out
+
+
+def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams(),
+                       seconds: dict | None = None) -> dict[str, np.ndarray]:
+    """The seams ``(E,)`` bool after each stage: ``threshold``, ``skeleton``, ``merge``, (when ``params.dst``)
+    ``dst``, and ``ends`` (the final seams). Wall time of each stage is written into ``seconds`` when given.
+
+    With ``params.nested`` the skeleton and the merge are one sweep (:func:`core.seams.nested.nested_seams`);
+    ``skeleton`` is then that sweep without the small-shell rule, and ``merge`` the sweep with it (the seams
+    :func:`postprocess` returns), so ``merge`` need not be a subset of ``skeleton``."""
+    p = check_probabilities(mesh, probabilities)
+    out: dict[str, np.ndarray] = {}
+    timings = {} if seconds is None else seconds
+    t = time.perf_counter()
+    out["threshold"] = threshold_seams(mesh, p, params.threshold)
+    timings["threshold"] = time.perf_counter() - t
+    t = time.perf_counter()
+    out["skeleton"] = _skeleton(mesh, p, out["threshold"], params)
+    timings["skeleton"] = time.perf_counter() - t
+    t = time.perf_counter()
+    out["merge"] = _merged(mesh, p, out["threshold"], params, out["skeleton"])
+    timings["merge"] = time.perf_counter() - t
+    if params.dst:
+        t = time.perf_counter()
+        out["dst"] = dst_seams(mesh, out["merge"], params)
+        timings["dst"] = time.perf_counter() - t
+    t = time.perf_counter()
+    out["ends"] = ends_seams(mesh, p, out["dst" if params.dst else "merge"], params)
+    timings["ends"] = time.perf_counter() - t
+    return out
+
+
+def pre_dst_seams(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
+    """The seams before DST (threshold, skeleton, small shells) without the intermediate stages."""
+    p = check_probabilities(mesh, probabilities)
+    return _merged(mesh, p, threshold_seams(mesh, p, params.threshold), params)
+
+
+def ends_seams(mesh: Mesh, probabilities, seams: np.ndarray,
+               params: PostprocessParams = PostprocessParams()) -> np.ndarray:
+    """The seam-ends stage (``core.seams.ends``: close short gaps, prune stubs) with ``params``' settings."""
+    p = check_probabilities(mesh, probabilities)
+    return clean_seam_ends(mesh, p, seams, seam_eligible(mesh), max_gap=int(params.max_gap),
+                           min_probability=float(params.gap_min_probability), max_spur=int(params.max_spur),
+                           spur_max_probability=float(params.spur_max_probability),
+                           min_shell_faces=int(params.min_shell_faces))
+
+
+def _skeleton(mesh: Mesh, p: np.ndarray, candidates: np.ndarray, params: PostprocessParams) -> np.ndarray:
+    """The skeleton stage: the nested sweep without the small-shell rule, or the paper's thinning."""
+    d = int(params.skeleton_distance)
+    return nested_seams(mesh, p, candidates, d) if params.nested else skeletonize(mesh, candidates, p, d)
+
+
+def _merged(mesh: Mesh, p: np.ndarray, candidates: np.ndarray, params: PostprocessParams,
+            skeleton: np.ndarray | None = None) -> np.ndarray:
+    """The seams before DST: the nested sweep with the small-shell rule, or the paper's merge of its skeleton
+    (``skeleton`` when the caller already has it)."""
+    d, m = int(params.skeleton_distance), int(params.min_shell_faces)
+    if params.nested:
+        return nested_seams(mesh, p, candidates, d, m)
+    if skeleton is None:
+        skeleton = _skeleton(mesh, p, candidates, params)
+    return merge_small_shells(mesh, skeleton, m, p)
+
+
+def postprocess(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
+    """Seam probabilities ``(E,)`` to seams ``(E,)`` bool (threshold, skeleton, small shells, DST, seam ends)."""
+    seams = pre_dst_seams(mesh, probabilities, params)
+    if params.dst:
+        seams = dst_seams(mesh, seams, params)
+    return ends_seams(mesh, probabilities, seams, params)
+
+
+def dst_seams(mesh: Mesh, seams: np.ndarray, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
+    """The Distortion Steiner Tree step with ``params``' settings (the seams before DST in, the final seams out)."""
+    return distortion_steiner_tree(mesh, seams, min_weight=params.dst_min_weight, keep_seams=params.dst_keep_seams)

@@ -1,0 +1,63 @@
+"""Writing a finished UV map: OBJ with ``vt`` (``f v/vt``), glTF/GLB with ``TEXCOORD_0``, and the JSON report.
+
+The OBJ keeps the mesh's vertices and faces (triangles) and welds face corners into one ``vt`` entry exactly when
+they share a vertex and a UV value, so the map is split exactly at the seams: loading the file back with
+``core.io.load_mesh`` gives the same seams (``UnwrapResult.seams_used``) and the same shells.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from core.errors import GraphSeamError, MeshError
+from core.io.atomic import atomic_write_json
+from core.mesh import Mesh
+
+EXPORT_SUFFIXES = (".obj", ".glb", ".gltf")
+
+
+def export_uv_map(path: str | Path, mesh: Mesh, result) -> None:
+    """Write ``mesh`` with ``result.corner_uvs`` (an :class:`~core.uv.unwrap.UnwrapResult`) to ``path`` atomically;
+    the suffix picks the format (``.obj``, ``.glb``, ``.gltf``)."""
+    path = Path(path)
+    corner_uvs = np.asarray(result.corner_uvs, dtype=np.float64)
+    if corner_uvs.shape != (mesh.n_faces, 3, 2):
+        raise GraphSeamError(f"{path}: the UV map has shape {corner_uvs.shape}, expected ({mesh.n_faces}, 3, 2)")
+    if not np.isfinite(corner_uvs).all():
+        raise GraphSeamError(f"{path}: refusing to write a UV map with NaN or infinite values")
+    suffix = path.suffix.lower()
+    if suffix == ".obj":
+        from core.io.obj import write_obj
+        write_obj(path, mesh, corner_uvs)
+    elif suffix in (".glb", ".gltf"):
+        from core.io.gltf import write_gltf
+        write_gltf(path, mesh, corner_uvs)
+    else:
+        raise MeshError(path, f"cannot export a UV map to {suffix or 'a suffix-less file'} "
+                              f"(use one of {', '.join(EXPORT_SUFFIXES)})")
+
+
+def _plain(x):
+    """JSON-ready copy: numpy scalars/arrays to Python, non-finite floats to None."""
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, (np.bool_, bool)):
+        return bool(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    return x
+
+
+def write_report(path: str | Path, report: dict) -> None:
+    """Write an unwrap report (or any dict of figures) as JSON, atomically."""
+    atomic_write_json(path, _plain(report))

@@ -1,0 +1,78 @@
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import given, settings, strategies as st
+
+from core.errors import GraphSeamError, MeshError
+from core.uv.export import export_uv_map, write_report
+from core.io import load_mesh
+from core.mesh import Mesh, shell_labels
+from core.uv.unwrap import UnwrapOptions, unwrap
+from tests.core.learning_meshes import uv_cube
+
+
+def test_obj_and_glb_reload_with_the_same_seams_and_shells(tmp_path):
+    cube = uv_cube(3)
+    r = unwrap(cube, cube.uv_seams)
+    for name in ("cube.obj", "cube.glb"):
+        export_uv_map(tmp_path / name, cube, r)
+        back = load_mesh(tmp_path / name)
+        assert back.n_faces == cube.n_faces
+        # glTF may renumber vertices; compare seams through positions of seam edge endpoints.
+        key = lambda m, s: sorted(tuple(sorted(map(tuple, np.round(m.vertices[e], 6).tolist())))
+                                  for e in m.edges[s])
+        assert key(back, back.uv_seams) == key(cube, r.seams_used)
+        assert shell_labels(back, back.uv_seams)[0] == r.report["shells"]
+        assert np.abs(back.corner_uvs.min()) >= 0 and back.corner_uvs.max() <= 1 + 1e-6
+
+
+def test_obj_text_has_vt_and_face_vt_indices(tmp_path):
+    cube = uv_cube(2)
+    r = unwrap(cube, cube.uv_seams, UnwrapOptions(quality="preview"))
+    export_uv_map(tmp_path / "c.obj", cube, r)
+    text = (tmp_path / "c.obj").read_text()
+    assert "\nvt " in text
+    face = next(l for l in text.splitlines() if l.startswith("f "))
+    assert all("/" in tok for tok in face.split()[1:])
+    # One vt per (vertex, shell) corner group: the 6 sides of a 2x2 cube have 6 * 9 UV vertices.
+    assert sum(1 for l in text.splitlines() if l.startswith("vt ")) == 54
+
+
+def test_bad_export_targets(tmp_path):
+    cube = uv_cube(2)
+    r = unwrap(cube, cube.uv_seams, UnwrapOptions(quality="preview"))
+    with pytest.raises(MeshError, match="x.fbx"):
+        export_uv_map(tmp_path / "x.fbx", cube, r)
+    from dataclasses import replace
+    bad = replace(r, corner_uvs=np.full_like(r.corner_uvs, np.nan))
+    with pytest.raises(GraphSeamError, match="NaN"):
+        export_uv_map(tmp_path / "x.obj", cube, bad)
+    assert not (tmp_path / "x.obj").exists()
+
+
+def test_write_report_is_plain_json(tmp_path):
+    rep = {"a": np.float64(1.5), "b": np.int64(3), "c": np.array([1, 2]), "d": float("inf"), "e": None,
+           "f": {"g": np.bool_(True)}}
+    write_report(tmp_path / "r.json", rep)
+    assert json.loads((tmp_path / "r.json").read_text()) == {"a": 1.5, "b": 3, "c": [1, 2], "d": None, "e": None,
+                                                              "f": {"g": True}}
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 10_000), frac=st.floats(0.0, 0.4))
+def test_property_export_reload_same_seams_and_no_flips(tmp_path_factory, seed, frac):
+    s = trimesh.creation.icosphere(1)
+    m = Mesh(s.vertices, s.faces, name="sphere")
+    rng = np.random.default_rng(seed)
+    seams = (rng.random(m.n_edges) < frac) & m.topology.interior
+    r = unwrap(m, seams, UnwrapOptions(quality="final", slim_iterations=4))
+    assert r.report["flips"] == 0 and np.isfinite(r.corner_uvs).all()
+    path = tmp_path_factory.mktemp("rt") / "s.obj"
+    export_uv_map(path, m, r)
+    back = load_mesh(path)
+    assert np.array_equal(back.faces, m.faces)
+    assert np.array_equal(back.uv_seams, r.seams_used)
+    from core.uv.distortion import face_distortion
+    assert not face_distortion(back, back.corner_uvs, shell_labels(back, back.uv_seams)[1])["flipped"].any()
