@@ -18,6 +18,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from core import geometry
+
 UV_TOLERANCE = 1e-5
 """Max-norm distance under which two UV values are the same point (see shared data README)."""
 
@@ -104,6 +106,15 @@ def build_edge_topology(faces: np.ndarray) -> EdgeTopology:
     )
 
 
+def _frozen(array: np.ndarray) -> np.ndarray:
+    """A read-only view of ``array``. Every cache of a :class:`Mesh` (topology, areas, seams) assumes its arrays
+    never change, so the mesh holds views that refuse writes; a view rather than freezing ``array`` itself, so a
+    caller's own buffer stays writeable, and rather than a copy, which would double a large mesh's memory."""
+    view = array.view()
+    view.setflags(write=False)
+    return view
+
+
 @dataclass(frozen=True, eq=False)
 class Mesh:
     """A triangle mesh with optional face-corner UVs and face groups.
@@ -117,6 +128,9 @@ class Mesh:
         diagonal_corners: ``(F, 3)`` bool, True where the corner edge ``faces[f, k] -> faces[f, k+1]`` was added
             when a polygon was triangulated (such edges are never seams and are not polygon edges).
         name: where the mesh came from (file path or a generator's name), used in messages.
+
+    The arrays are read-only (writing into them raises ``ValueError``): build a new mesh instead, e.g. with
+    :meth:`with_vertices`.
     """
 
     vertices: np.ndarray
@@ -129,14 +143,16 @@ class Mesh:
     metadata: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        object.__setattr__(self, "vertices", np.ascontiguousarray(self.vertices, dtype=np.float64))
-        object.__setattr__(self, "faces", np.ascontiguousarray(self.faces, dtype=np.int64))
+        object.__setattr__(self, "vertices", _frozen(np.ascontiguousarray(self.vertices, dtype=np.float64)))
+        object.__setattr__(self, "faces", _frozen(np.ascontiguousarray(self.faces, dtype=np.int64)))
         if self.face_group is None:
             object.__setattr__(self, "face_group", np.zeros(len(self.faces), dtype=np.int32))
+        object.__setattr__(self, "face_group", _frozen(np.asarray(self.face_group)))
         if self.diagonal_corners is None:
             object.__setattr__(self, "diagonal_corners", np.zeros(self.faces.shape, dtype=bool))
+        object.__setattr__(self, "diagonal_corners", _frozen(np.asarray(self.diagonal_corners)))
         if self.corner_uvs is not None:
-            object.__setattr__(self, "corner_uvs", np.asarray(self.corner_uvs, dtype=np.float64))
+            object.__setattr__(self, "corner_uvs", _frozen(np.asarray(self.corner_uvs, dtype=np.float64)))
 
     @property
     def n_vertices(self) -> int:
@@ -184,13 +200,13 @@ class Mesh:
 
     @cached_property
     def face_areas(self) -> np.ndarray:
-        v = self.vertices[self.faces]
-        return 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+        """``(F,)`` float64 face areas (:func:`core.geometry.face_areas`)."""
+        return geometry.face_areas(self.vertices, self.faces)
 
     @cached_property
     def edge_lengths(self) -> np.ndarray:
-        e = self.edges
-        return np.linalg.norm(self.vertices[e[:, 1]] - self.vertices[e[:, 0]], axis=1)
+        """``(E,)`` float64 lengths of the canonical edges (:func:`core.geometry.edge_lengths`)."""
+        return geometry.edge_lengths(self.vertices, self.edges)
 
     @cached_property
     def mean_edge_length(self) -> float:

@@ -23,9 +23,8 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from core.data.augment import augment, check_augment_args
-    from core.data.family import body_obj_text
     from core.io import load_mesh
-    from core.io.atomic import atomic_write_text
+    from core.io.obj import write_obj
 
     check_augment_args(args.copies, args.fraction, args.mean, args.std)
     mesh = load_mesh(args.mesh, group=args.group)
@@ -37,7 +36,7 @@ def run(args) -> int:
             header = (f"GraphSeam augment of {Path(args.mesh).name}: copy {i}, seed {args.seed}, fraction "
                       f"{args.fraction}, noise N({args.mean}, {args.std}^2) x mean edge length "
                       f"{mesh.mean_edge_length:.6g}")
-            atomic_write_text(Path(args.out) / f"{stem}_aug_{i:03d}.obj", body_obj_text(copy, group, header))
+            write_obj(Path(args.out) / f"{stem}_aug_{i:03d}.obj", copy, group=group, header=header, quads=True)
             report(bar, "augment", i + 1, len(copies))
     if not args.quiet:
         print(f"wrote {len(copies)} augmented copies to {args.out}")

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from core.errors import GraphSeamError
-from core.io.atomic import atomic_write_text
 from core.progress import report
 from core.cli.progressbar import ProgressBar
 
@@ -20,7 +19,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from core.data.demo import demo_character
-    from core.data.family import body_obj_text
+    from core.io.obj import write_obj
 
     if args.count < 1:
         raise GraphSeamError(f"--count must be at least 1, got {args.count}")
@@ -30,9 +29,8 @@ def run(args) -> int:
     with ProgressBar(enabled=None if not args.quiet else False) as bar:
         for i in range(args.count):
             mesh = demo_character(int(args.seed) * 100003 + i)
-            atomic_write_text(out / f"demo_{i:03d}.obj",
-                              body_obj_text(mesh, group="creature", header=f"GraphSeam demo creature {i} "
-                                            f"(seed {args.seed}); seams labelled by construction"))
+            write_obj(out / f"demo_{i:03d}.obj", mesh, group="creature", quads=True,
+                      header=f"GraphSeam demo creature {i} (seed {args.seed}); seams labelled by construction")
             report(bar, "demo", i + 1, args.count)
     if not args.quiet:
         print(f"wrote {args.count} demo creature(s) to {out}")

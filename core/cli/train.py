@@ -8,19 +8,23 @@ from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
 
-from core.learn.config import (ARCHITECTURES, DUAL_KINDS, LR_SCHEDULES, SELECT_BY, ConfigError, TrainConfig, fast_default,
-                      paper_default)
-from core.errors import GraphSeamError
 from core.cli.learning_data import load_labelled, short_name, split_holdout
 from core.cli.progressbar import ProgressBar
+from core.errors import GraphSeamError
+from core.learn import recipes
+from core.learn.config import ARCHITECTURES, DUAL_KINDS, LR_SCHEDULES, SELECT_BY, ConfigError, TrainConfig
 
 
 def register(sub) -> None:
     p = sub.add_parser("train", help="train a seam model on meshes with UV maps (or seam label sidecars)")
     p.add_argument("data", nargs="+", help="mesh files or folders (searched recursively)")
     p.add_argument("--val", nargs="+", help="validation meshes (default: hold out the last 20%% of DATA)")
-    p.add_argument("--arch", choices=ARCHITECTURES, default="fast",
-                   help="network (default: fast, the benchmarked quick-retrain recipe)")
+    p.add_argument("--recipe", choices=tuple(recipes.RECIPES),
+                   help="named training recipe (core.learn.recipes): " + "; ".join(
+                       f"{name}: {r.summary.rstrip('.')}" for name, r in recipes.RECIPES.items()))
+    p.add_argument("--arch", choices=ARCHITECTURES, default=None,
+                   help="network (default: fast, the benchmarked quick-retrain recipe; with --recipe or --config: "
+                        "that recipe with this network)")
     p.add_argument("--config", help="TrainConfig JSON file (the flags below override it)")
     p.add_argument("--epochs", type=int, help="maximum epochs")
     p.add_argument("--patience", type=int, help="early-stopping patience in epochs (default 50)")
@@ -34,7 +38,9 @@ def register(sub) -> None:
     p.add_argument("--hidden", type=int, help="hidden width")
     p.add_argument("--layers", type=int, help="graph convolution layers")
     p.add_argument("--batch", type=int, help="meshes per optimizer step")
-    p.add_argument("--max-seconds", type=float, help="stop after the epoch that crosses this wall time")
+    p.add_argument("--max-seconds", type=float,
+                   help="stop after the epoch that crosses this wall time (default: the recipe's; fast: "
+                        f"{recipes.fast().max_seconds:g} s)")
     p.add_argument("--seed", type=int, help="random seed (default 0)")
     p.add_argument("--group", help="OBJ group to take from every file (e.g. body)")
     p.add_argument("--init", help="model folder whose weights training starts from (fine-tuning): its features and "
@@ -44,7 +50,10 @@ def register(sub) -> None:
 
 
 def build_config(args) -> TrainConfig:
-    """The TrainConfig a command line asks for: ``--config`` or the architecture's defaults, then the flags."""
+    """The TrainConfig a command line asks for: ``--config``, else ``--recipe``, else the architecture's defaults
+    (``core.learn.recipes.for_arch``), then the flags."""
+    if args.config and args.recipe:
+        raise GraphSeamError("give --recipe or --config, not both")
     if args.config:
         try:
             config = TrainConfig.from_json(Path(args.config).read_text(encoding="utf-8"))
@@ -54,10 +63,12 @@ def build_config(args) -> TrainConfig:
             raise GraphSeamError(f"{args.config}: not valid JSON ({exc})") from None
         except ConfigError as exc:
             raise GraphSeamError(f"{args.config}: {exc}") from None
-        if args.arch != "fast":
+        if args.arch is not None:
             config = replace(config, model=replace(config.model, arch=args.arch))
+    elif args.recipe:
+        config = recipes.recipe(args.recipe, args.arch)
     else:
-        config = fast_default() if args.arch == "fast" else paper_default(args.arch)
+        config = recipes.for_arch(args.arch or "fast")
     model_changes = {k: v for k, v in (("dual", args.dual), ("hidden", args.hidden), ("layers", args.layers))
                      if v is not None}
     changes = {k: v for k, v in (("max_epochs", args.epochs), ("patience", args.patience), ("lr", args.lr),
@@ -75,12 +86,14 @@ def fine_tune_config(args, config: TrainConfig, initial) -> TrainConfig:
     are an error, and so is a ``--config`` whose features or network differ (checked before any mesh is loaded)."""
     from core.learn.training import check_initial
 
-    given = [flag for flag, v in (("--arch", None if args.arch == "fast" else args.arch), ("--hidden", args.hidden),
+    given = [flag for flag, v in (("--arch", args.arch), ("--hidden", args.hidden),
                                   ("--layers", args.layers), ("--dual", args.dual)) if v is not None]
     if given:
         raise GraphSeamError(f"--init {args.init}: fine-tuning keeps that model's network; drop {', '.join(given)}")
-    if not args.config:
+    if not args.config and not args.recipe:
         return replace(config, features=initial.features, model=initial.config)
+    if args.recipe:
+        config = replace(config, features=initial.features, model=initial.config)
     try:
         check_initial(initial, config)
     except GraphSeamError as exc:
@@ -118,7 +131,7 @@ def run(args) -> int:
     best = result.history[result.best_epoch] if result.best_epoch >= 0 else {}
     summary = ", ".join(f"{k} {best[k]:.4f}" for k in ("loss", "val_loss", "val_tpr", "val_fpr", "val_f1")
                         if k in best)
-    print(f"trained {config.model.arch}{f' from {args.init}' if initial is not None else ''} on {len(train_set)} "
+    print(f"trained {args.recipe or config.model.arch}{f' from {args.init}' if initial is not None else ''} on {len(train_set)} "
           f"mesh(es) in {result.seconds:.1f} s: "
           f"{len(result.history)} epoch(s), stopped by {result.stop_reason}; best epoch {result.best_epoch}"
           f"{': ' + summary if summary else ''}; saved to {args.out}")

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 
-from core.errors import GraphSeamError, MeshError
+from core.errors import MeshError
 from core.io import load_mesh
 from core.mesh import Mesh
 
@@ -96,53 +95,38 @@ def command_line_params(args, model=None):
 
 
 def run(args) -> int:
-    from core.uv.export import EXPORT_SUFFIXES, export_uv_map, write_report
-    from core.seams.postprocess import postprocess_stages
+    from core import pipeline
     from core.seams.tuning import carried_params
-    from core.uv.unwrap import UnwrapOptions, unwrap
+    from core.uv.export import check_export_path
+    from core.uv.unwrap import UnwrapOptions
 
-    out = Path(args.out)
-    if out.suffix.lower() not in EXPORT_SUFFIXES:
-        raise GraphSeamError(f"--out must end in one of {', '.join(EXPORT_SUFFIXES)}, got {out.name}")
+    out = check_export_path(args.out)
     mesh = load_mesh(args.mesh, group=args.group)
+    source: dict = {}
     model = None
     if args.model:
         from core.learn.checkpoint import load_model
-        model = load_model(args.model)
-    params = command_line_params(args, model)
-    seconds: dict[str, float] = {}
-    probabilities = None
-    if args.from_uv:
+        model = source["model"] = load_model(args.model)
+    elif args.from_uv:
         if not mesh.has_uvs:
             raise MeshError(args.mesh, "--from-uv needs a mesh with texture coordinates (vt); this one has none")
-        seams = mesh.uv_seams
-    elif model is not None:
-        from core.learn.predict import predict
-        t = time.perf_counter()
-        probabilities = predict(mesh, model, orders=args.orders)
-        seconds["predict"] = time.perf_counter() - t
+        source["seams"] = mesh.uv_seams
     else:
         kind, values = read_seam_file(mesh, args.seams)
-        if kind == "seams":
-            seams = values
-        else:
-            probabilities = values
-    if probabilities is not None:
-        stages = postprocess_stages(mesh, probabilities, params, seconds)
-        seams = stages["ends"]
-    result = unwrap(mesh, seams, UnwrapOptions(quality=args.quality))
-    report = dict(result.report)
-    report["seconds"] = {**{k: round(v, 6) for k, v in seconds.items()}, **report["seconds"]}
-    if probabilities is not None:
-        report["postprocess"] = params.to_dict()
-        report["postprocess_from"] = ("the model's tuned settings" if model is not None and carried_params(model)
-                                      else "the defaults") + " and the command line"
-    export_uv_map(out, mesh, result)
-    if args.report:
-        write_report(args.report, report)
-    print(f"{mesh.name}: {report['shells']} shells, {report['flips']} flips, "
-          f"area distortion {report['area_distortion']:.4f}, angle distortion {report['angle_distortion']:.4f}, "
-          f"seam length {report['seam_length']:.3f}, utilization {report['utilization']:.3f}, "
-          f"{report['added_cut_edges']} added cut edges; wrote {out}"
+        source[kind] = values
+    params = command_line_params(args, model)
+    result = pipeline.run(mesh, **source, params=params, options=UnwrapOptions(quality=args.quality),
+                          orders=args.orders)
+    labels = None if args.from_uv else pipeline.own_labels(mesh)
+    figures = result.report(labels=labels)
+    pipeline.write_outputs(mesh, result.unwrap, out, args.report, figures)
+    settings_from = ""
+    if result.params is not None:
+        settings_from = ("; post-processing: the model's tuned settings" if carried_params(model) else
+                         "; post-processing: the defaults") + " and the command line"
+    print(f"{mesh.name}: {figures['shells']} shells, {figures['flips']} flips, "
+          f"area distortion {figures['area_distortion']:.4f}, angle distortion {figures['angle_distortion']:.4f}, "
+          f"seam length {figures['seam_length']:.3f}, utilization {figures['utilization']:.3f}, "
+          f"{figures['added_cut_edges']} added cut edges{settings_from}; wrote {out}"
           + (f" and {args.report}" if args.report else ""))
     return 0

@@ -27,8 +27,8 @@ import numpy as np
 
 from core.errors import GraphSeamError, MeshError
 from core.io import load_mesh
-from core.io.atomic import atomic_write_json, atomic_write_text
-from core.io.obj import corner_uvs_to_indexed, obj_text
+from core.io.atomic import atomic_write_json
+from core.io.obj import write_obj
 from core.mesh import Mesh
 from core.progress import CancelToken, ProgressCallback, report
 
@@ -314,70 +314,6 @@ def sample_bodies(base_obj: str | Path, targets_dir: str | Path, count: int, see
     return out
 
 
-# ---------------------------------------------------------------------------------------------------------------
-# Writing bodies with their quads
-
-
-def polygons_from_triangles(mesh: Mesh) -> tuple[np.ndarray, np.ndarray] | None:
-    """Rebuild quads split by the OBJ reader: ``(quads (Q,4), triangle ids (Q,2))`` in face order, or ``None``
-    when some polygon had more than four corners. Triangles without a diagonal stay triangles (not returned)."""
-    diag = mesh.diagonal_corners
-    n_diag = diag.sum(axis=1)
-    if (n_diag > 1).any():
-        return None
-    topo = mesh.topology
-    diag_faces = np.nonzero(n_diag == 1)[0]
-    k = np.argmax(diag[diag_faces], axis=1)
-    edge = topo.face_edges[diag_faces, k]
-    ef = topo.edge_faces[edge]
-    partner = np.where(ef[:, 0] == diag_faces, ef[:, 1], ef[:, 0])
-    first = diag_faces < partner
-    a, k, b = diag_faces[first], k[first], partner[first]
-    fa = mesh.faces[a]
-    x = fa[np.arange(len(a)), (k + 1) % 3]
-    y = fa[np.arange(len(a)), (k + 2) % 3]
-    z = fa[np.arange(len(a)), k]
-    fb = mesh.faces[b]
-    w = fb[(fb != x[:, None]) & (fb != z[:, None])]
-    if len(w) != len(a):
-        return None
-    return np.stack([x, y, z, w], axis=1), np.stack([a, b], axis=1)
-
-
-def body_obj_text(mesh: Mesh, group: str = "body", header: str = "") -> str:
-    """OBJ text of ``mesh`` with its UVs, quads restored where the reader had split them."""
-    if mesh.corner_uvs is None:
-        return obj_text(mesh.vertices, mesh.faces, group=group, header=header)
-    uvs, face_uvs = corner_uvs_to_indexed(mesh.corner_uvs, mesh.faces)
-    quads = polygons_from_triangles(mesh)
-    if quads is None:
-        return obj_text(mesh.vertices, mesh.faces, uvs, face_uvs, group=group, header=header)
-    quad_v, quad_t = quads
-    # vt index of each quad corner: the same corner in whichever of the two triangles holds it.
-    quad_uv = np.empty_like(quad_v)
-    for c in range(4):
-        for t in range(2):
-            face = quad_t[:, t]
-            hit = mesh.faces[face] == quad_v[:, c:c + 1]
-            found = hit.any(axis=1)
-            if t == 0:
-                quad_uv[:, c] = np.where(found, face_uvs[face, np.argmax(hit, axis=1)], -1)
-            else:
-                quad_uv[:, c] = np.where(quad_uv[:, c] >= 0, quad_uv[:, c], face_uvs[face, np.argmax(hit, axis=1)])
-    in_quad = np.zeros(mesh.n_faces, dtype=bool)
-    in_quad[quad_t.reshape(-1)] = True
-    order_key = np.r_[quad_t.min(axis=1), np.nonzero(~in_quad)[0]]
-    polys = [list(q) for q in quad_v] + [list(f) for f in mesh.faces[~in_quad]]
-    tex = [list(q) for q in quad_uv] + [list(f) for f in face_uvs[~in_quad]]
-    lines = [f"# {line}" for line in header.splitlines()] if header else []
-    lines += ["v %.9g %.9g %.9g" % tuple(p) for p in mesh.vertices]
-    lines += ["vt %.9g %.9g" % tuple(t) for t in uvs]
-    lines.append(f"g {group}")
-    for i in np.argsort(order_key, kind="stable"):
-        lines.append("f " + " ".join(f"{v + 1}/{t + 1}" for v, t in zip(polys[i], tex[i])))
-    return "\n".join(lines) + "\n"
-
-
 def write_family(out_dir: str | Path, base_obj: str | Path, targets_dir: str | Path, count: int, seed: int,
                  group: str = "body", sampling: FamilySampling = FamilySampling(),
                  progress: ProgressCallback | None = None, cancel: CancelToken | None = None) -> list[Path]:
@@ -390,8 +326,8 @@ def write_family(out_dir: str | Path, base_obj: str | Path, targets_dir: str | P
             cancel.raise_if_cancelled()
         mesh = family.body(seed, i)
         path = out_dir / f"body_{i:03d}.obj"
-        atomic_write_text(path, body_obj_text(mesh, group=group,
-                                              header=f"GraphSeam MakeHuman family body {i} (seed {seed})"))
+        # With its quads: the bodies keep MakeHuman's polygons (and so its polygon edge count).
+        write_obj(path, mesh, group=group, header=f"GraphSeam MakeHuman family body {i} (seed {seed})", quads=True)
         paths.append(path)
         records.append({"file": path.name, **mesh.metadata["family"]})
         report(progress, "family", i + 1, count)

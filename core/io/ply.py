@@ -17,6 +17,7 @@ from core.errors import MeshError, warn_repair
 from core.mesh import Mesh
 from core.io.atomic import atomic_write_bytes
 from core.io.files import read_mesh_bytes
+from core.io.polygons import triangulate_polygons, weld_positions
 
 _TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2", "ushort": "u2",
@@ -202,9 +203,6 @@ def read_ply(path: str | Path) -> Mesh:
     Raises:
         MeshError: unreadable file, not PLY, malformed header or data, bad indices, no faces, non-finite values.
     """
-    from core.io.gltf import weld_positions
-    from core.io.obj import _triangulate
-
     path = Path(path)
     raw = read_mesh_bytes(path)
     fmt, elements, body_start = _parse_header(path, raw)
@@ -258,14 +256,12 @@ def read_ply(path: str | Path) -> Mesh:
             # Per-vertex UVs: the exporter split vertices at seams; weld them back so the surface is connected.
             positions, index = weld_positions(positions)
             polys = [index[p].tolist() for p in polys]
-    return _triangulate(path, positions, texcoords, polys, polys_t, [0] * len(polys), ["default"])
+    return triangulate_polygons(path, positions, texcoords, polys, polys_t, [0] * len(polys), ["default"])
 
 
 def _triangles_mesh(path: Path, positions: np.ndarray, faces: np.ndarray, table: dict, face_el: _Element,
                     by_name: dict) -> Mesh:
     """The all-triangles case, vectorized: same checks and repairs as the polygon path."""
-    from core.io.gltf import weld_positions
-
     n_v = len(positions)
     bad = np.flatnonzero((faces < 0).any(axis=1) | (faces >= n_v).any(axis=1))
     if len(bad):

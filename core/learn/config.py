@@ -8,9 +8,10 @@ message, a file it does not understand.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field
 
 from core.errors import GraphSeamError
+from core.versioned import from_versioned_dict, to_versioned_dict
 
 SCHEMA_VERSION = 1
 """Version of the JSON layout written by ``to_json``; bump it when a field changes meaning."""
@@ -26,30 +27,12 @@ class ConfigError(GraphSeamError):
     """A configuration value or JSON document that cannot be used."""
 
 
-def _check_schema(data: dict, what: str) -> dict:
-    if not isinstance(data, dict):
-        raise ConfigError(f"{what}: expected a JSON object, got {type(data).__name__}")
-    version = data.get("schema_version", SCHEMA_VERSION)
-    if version != SCHEMA_VERSION:
-        raise ConfigError(f"{what}: schema_version {version!r} is not supported (this GraphSeam reads "
-                          f"{SCHEMA_VERSION})")
-    return {k: v for k, v in data.items() if k != "schema_version"}
-
-
-def _build(cls, data: dict, what: str):
-    known = {f.name for f in fields(cls)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ConfigError(f"{what}: unknown field(s) {', '.join(unknown)}")
-    try:
-        return cls(**data)
-    except TypeError as exc:
-        raise ConfigError(f"{what}: {exc}") from None
-
-
 class _JsonMixin:
+    """``to_dict`` / ``to_json`` / ``from_dict`` / ``from_json`` through :mod:`core.versioned`, errors as
+    :class:`ConfigError` naming the class."""
+
     def to_dict(self) -> dict:
-        return {"schema_version": SCHEMA_VERSION, **_plain(asdict(self))}
+        return to_versioned_dict(self, SCHEMA_VERSION)
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2)
@@ -61,15 +44,7 @@ class _JsonMixin:
 
     @classmethod
     def from_dict(cls, data: dict):
-        return _build(cls, _check_schema(data, cls.__name__), cls.__name__)
-
-
-def _plain(obj):
-    if isinstance(obj, tuple):
-        return [_plain(x) for x in obj]
-    if isinstance(obj, dict):
-        return {k: _plain(v) for k, v in obj.items() if k != "schema_version"}
-    return obj
+        return from_versioned_dict(cls, data, SCHEMA_VERSION, cls.__name__, ConfigError)
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,7 @@ from typing import Callable
 
 import numpy as np
 
+from core import geometry
 from core.errors import GraphSeamError
 from core.mesh import Mesh
 
@@ -98,19 +99,10 @@ def fourier_positions(mesh: Mesh) -> np.ndarray:
     return np.concatenate([np.sin(angles), np.cos(angles)], axis=1)
 
 
-def _face_normals(mesh: Mesh) -> np.ndarray:
-    """Unnormalized face normals ``(F, 3)`` (length = twice the area)."""
-    p = mesh.vertices[mesh.faces]
-    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-
-
 @register_vertex_feature("normal", 3)
 def vertex_normals(mesh: Mesh) -> np.ndarray:
-    fn = np.repeat(_face_normals(mesh), 3, axis=0)
-    corners = mesh.faces.reshape(-1)
-    n = np.stack([np.bincount(corners, weights=fn[:, c], minlength=mesh.n_vertices) for c in range(3)], axis=1)
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    return n / np.where(length > 0, length, 1.0)
+    """``(V, 3)`` unit area-weighted vertex normals (zero where undefined): :func:`core.geometry.vertex_normals`."""
+    return geometry.vertex_normals(mesh.vertices, mesh.faces)
 
 
 def corner_angles(mesh: Mesh) -> np.ndarray:
@@ -150,8 +142,7 @@ def signed_dihedral(mesh: Mesh) -> np.ndarray:
     out = np.zeros(mesh.n_edges)
     ok = topo.interior
     f1, f2 = topo.edge_faces[ok, 0], topo.edge_faces[ok, 1]
-    fn = _face_normals(mesh)
-    fn = fn / np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
+    fn = geometry.unit_face_normals(mesh.vertices, mesh.faces)
     cos = np.clip(np.einsum("ij,ij->i", fn[f1], fn[f2]), -1.0, 1.0)
     angle = np.arccos(cos)
     # Convex when face 2's far vertex lies behind face 1's plane.

@@ -204,23 +204,8 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
             stop_reason = "cancelled"
             break
         order = order_rng.permutation(len(train_graphs))
-        loss_sum, weight_sum = 0.0, 0.0
-        interrupted = False
-        for b in range(0, len(order), config.batch_meshes):
-            if cancel is not None and cancel.cancelled:
-                interrupted = True
-                break
-            if config.lr_schedule == "cosine":
-                _set_lr(optimizer, config.lr * _cosine_factor(config, epoch + b / len(order),
-                                                              time.perf_counter() - start))
-            x, edge_index, y = _join([train_graphs[i] for i in order[b:b + config.batch_meshes]])
-            logits = network(x, edge_index)
-            ls, ws = _weighted_loss_sums(logits, y, weight)
-            optimizer.zero_grad(set_to_none=True)
-            (ls / ws).backward()
-            optimizer.step()
-            loss_sum += float(ls.detach())
-            weight_sum += ws
+        loss_sum, weight_sum, interrupted = _train_epoch(network, optimizer, [train_graphs[i] for i in order],
+                                                         config, weight, epoch, start, cancel)
         if interrupted:
             stop_reason = "cancelled"
             break
@@ -251,11 +236,41 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
     result.cancelled = stop_reason == "cancelled"
     result.stop_reason = stop_reason
     result.seconds = time.perf_counter() - start
+    _record_run(model, result, config, train_set, val_set, initial)
+    return result
+
+
+def _train_epoch(network, optimizer: torch.optim.Optimizer, graphs: list[_Graph], config: TrainConfig,
+                 weight: torch.Tensor, epoch: int, start: float, cancel: CancelToken | None):
+    """One pass over ``graphs`` (already in this epoch's order), ``config.batch_meshes`` joined per optimizer step.
+    Returns ``(weighted loss sum, weight sum, interrupted by cancel)``."""
+    loss_sum, weight_sum = 0.0, 0.0
+    for b in range(0, len(graphs), config.batch_meshes):
+        if cancel is not None and cancel.cancelled:
+            return loss_sum, weight_sum, True
+        if config.lr_schedule == "cosine":
+            _set_lr(optimizer, config.lr * _cosine_factor(config, epoch + b / len(graphs),
+                                                          time.perf_counter() - start))
+        x, edge_index, y = _join(graphs[b:b + config.batch_meshes])
+        logits = network(x, edge_index)
+        ls, ws = _weighted_loss_sums(logits, y, weight)
+        optimizer.zero_grad(set_to_none=True)
+        (ls / ws).backward()
+        optimizer.step()
+        loss_sum += float(ls.detach())
+        weight_sum += ws
+    return loss_sum, weight_sum, False
+
+
+def _record_run(model: SeamModel, result: TrainResult, config: TrainConfig, train_set, val_set,
+                initial: SeamModel | None) -> None:
+    """Write how the model was trained into ``model.metadata`` (saved with it), with the provenance of the model
+    it was fine-tuned from."""
     model.metadata.update({
         "train_config": config.to_dict(),
         "best_epoch": result.best_epoch,
         "epochs_run": len(result.history),
-        "stop_reason": stop_reason,
+        "stop_reason": result.stop_reason,
         "train_meshes": [m.name for m, _ in train_set],
         "val_meshes": [m.name for m, _ in val_set],
         "best": ({k: v for k, v in result.history[result.best_epoch].items()} if result.best_epoch >= 0 else {}),
@@ -264,7 +279,6 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
         model.metadata["fine_tuned_from"] = {k: initial.metadata.get(k) for k in
                                              ("train_config", "best_epoch", "epochs_run", "train_meshes", "best",
                                               "fine_tuned_from") if k in initial.metadata}
-    return result
 
 
 def predicted_seams(mesh, model: SeamModel, threshold: float = 0.5) -> np.ndarray:

@@ -159,33 +159,45 @@ def merge_small_shells(mesh: Mesh, seams: np.ndarray, min_faces: int,
     return out
 
 
-def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams(),
-                       seconds: dict | None = None) -> dict[str, np.ndarray]:
-    """The seams ``(E,)`` bool after each stage: ``threshold``, ``skeleton``, ``merge``, (when ``params.dst``)
-    ``dst``, and ``ends`` (the final seams). Wall time of each stage is written into ``seconds`` when given.
+def postprocess_steps(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams(),
+                      every_stage: bool = False, preview: bool = False):
+    """The one sequence of the post-processing stages, as a generator of ``(stage, seams (E,) bool)``: ``threshold``,
+    (with ``every_stage``) ``skeleton``, ``merge``, (with ``preview`` and ``params.dst``) ``preview`` (the seam-ends
+    stage on the seams before DST: what the app shows while DST runs), (with ``params.dst``) ``dst``, and ``ends``,
+    the final seams, always last. A caller may stop early, time the stages or check a cancel token between them
+    (``core.pipeline`` does).
 
     With ``params.nested`` the skeleton and the merge are one sweep (:func:`core.seams.nested.nested_seams`);
-    ``skeleton`` is then that sweep without the small-shell rule, and ``merge`` the sweep with it (the seams
-    :func:`postprocess` returns), so ``merge`` need not be a subset of ``skeleton``."""
+    ``skeleton`` is then that sweep without the small-shell rule, and ``merge`` the sweep with it, so ``merge``
+    need not be a subset of ``skeleton``."""
     p = check_probabilities(mesh, probabilities)
+    candidates = (p >= params.threshold) & seam_eligible(mesh)
+    yield "threshold", candidates
+    skeleton = None
+    if every_stage:
+        skeleton = _skeleton(mesh, p, candidates, params)
+        yield "skeleton", skeleton
+    seams = _merged(mesh, p, candidates, params, skeleton)
+    yield "merge", seams
+    if params.dst:
+        if preview:
+            yield "preview", ends_seams(mesh, p, seams, params)
+        seams = dst_seams(mesh, seams, params)
+        yield "dst", seams
+    yield "ends", ends_seams(mesh, p, seams, params)
+
+
+def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams(),
+                       seconds: dict | None = None) -> dict[str, np.ndarray]:
+    """The seams ``(E,)`` bool after each stage of :func:`postprocess_steps` (``every_stage``), by stage name; the
+    wall time of each stage is written into ``seconds`` when given."""
     out: dict[str, np.ndarray] = {}
     timings = {} if seconds is None else seconds
     t = time.perf_counter()
-    out["threshold"] = threshold_seams(mesh, p, params.threshold)
-    timings["threshold"] = time.perf_counter() - t
-    t = time.perf_counter()
-    out["skeleton"] = _skeleton(mesh, p, out["threshold"], params)
-    timings["skeleton"] = time.perf_counter() - t
-    t = time.perf_counter()
-    out["merge"] = _merged(mesh, p, out["threshold"], params, out["skeleton"])
-    timings["merge"] = time.perf_counter() - t
-    if params.dst:
+    for stage, seams in postprocess_steps(mesh, probabilities, params, every_stage=True):
+        out[stage] = seams
+        timings[stage] = time.perf_counter() - t
         t = time.perf_counter()
-        out["dst"] = dst_seams(mesh, out["merge"], params)
-        timings["dst"] = time.perf_counter() - t
-    t = time.perf_counter()
-    out["ends"] = ends_seams(mesh, p, out["dst" if params.dst else "merge"], params)
-    timings["ends"] = time.perf_counter() - t
     return out
 
 
@@ -224,11 +236,10 @@ def _merged(mesh: Mesh, p: np.ndarray, candidates: np.ndarray, params: Postproce
 
 
 def postprocess(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
-    """Seam probabilities ``(E,)`` to seams ``(E,)`` bool (threshold, skeleton, small shells, DST, seam ends)."""
-    seams = pre_dst_seams(mesh, probabilities, params)
-    if params.dst:
-        seams = dst_seams(mesh, seams, params)
-    return ends_seams(mesh, probabilities, seams, params)
+    """Seam probabilities ``(E,)`` to seams ``(E,)`` bool: the last step of :func:`postprocess_steps`."""
+    for _stage, seams in postprocess_steps(mesh, probabilities, params):
+        pass
+    return seams
 
 
 def dst_seams(mesh: Mesh, seams: np.ndarray, params: PostprocessParams = PostprocessParams()) -> np.ndarray:

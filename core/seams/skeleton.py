@@ -132,97 +132,29 @@ def skeletonize(mesh: Mesh, candidates: np.ndarray, probabilities: np.ndarray, d
     probabilities = check_edge_array(mesh, probabilities, "probabilities").astype(np.float64)
     pt = polygon_topology(mesh)
     cand = candidates & pt.eligible
-    edges = mesh.edges
-    n_v = mesh.n_vertices
     ce = np.flatnonzero(cand)
     if not len(ce):
         return cand
     pv = vertex_probabilities(mesh, probabilities)
-    # Static candidate graph (CSR over vertices, neighbour + edge id), as Python lists for fast scalar access.
-    a, b = edges[ce, 0], edges[ce, 1]
-    rows = np.r_[a, b]
-    order = np.argsort(rows, kind="stable")
-    nbr_v = np.r_[b, a][order]
-    nbr_e = np.r_[ce, ce][order]
-    ptr = np.zeros(n_v + 1, dtype=np.int64)
-    np.cumsum(np.bincount(rows, minlength=n_v), out=ptr[1:])
-    ptr_l = ptr.tolist()
-    nbr_v_l = nbr_v.tolist()
-    nbr_e_l = nbr_e.tolist()
-    verts = unique(np.r_[a, b])
+    ptr_l, nbr_v_l, nbr_e_l, verts, deg_all = _candidate_graph(mesh.edges, ce, mesh.n_vertices)
     verts_l = verts.tolist()
     # Everything below lives on the candidates only (dicts and sets), so the cost follows their number, not the
     # mesh size.
     in_r = set(verts_l)
     active = set(ce.tolist())
-    deg = dict(zip(verts_l, np.bincount(rows, minlength=n_v)[verts].tolist()))
-    # Polygon fill counts: active edges per polygon vs the polygon's edge count.
-    ep = pt.edge_polygons[ce]
-    edge_poly = dict(zip(ce.tolist(), ep.tolist()))
-    touched = unique(ep[ep >= 0])
-    pc_arr = np.bincount(ep[ep >= 0], minlength=pt.n_polygons)[touched]
-    ps_arr = np.diff(pt.edge_ptr)[touched]
-    pc_l = dict(zip(touched.tolist(), pc_arr.tolist()))
-    psize_l = dict(zip(touched.tolist(), ps_arr.tolist()))
-    poly_vertices = pt.polygon_vertices(touched)
-    # Filled polygons around each vertex: a polygon is around v when it has v as a corner.
-    nfilled_l: dict[int, int] = {}
-    for p in touched[pc_arr == ps_arr].tolist():
-        for v in poly_vertices[p]:
-            nfilled_l[v] = nfilled_l.get(v, 0) + 1
+    deg = dict(zip(verts_l, deg_all[verts].tolist()))
+    edge_poly, pc_l, psize_l, poly_vertices, nfilled_l = _polygon_fill(pt, ce)
     dist = dict.fromkeys(verts_l, 0)
     pv_l = dict(zip(verts_l, pv[verts].tolist()))
     heap = [(pv_l[v], v) for v in verts_l]
     heapq.heapify(heap)
     queued = set(verts_l)
-
-    def neighbours(v):
-        return nbr_v_l[ptr_l[v]:ptr_l[v + 1]]
-
-    def try_distance(v):
-        """New distances if v leaves the remaining set, or None when some vertex would exceed ``distance``."""
-        in_a = {v}
-        level = [v]
-        while level:
-            nxt = set()
-            for x in level:
-                dx = dist[x] + 1
-                for y in neighbours(x):
-                    if y not in in_a and dist[y] == dx:
-                        nxt.add(y)
-            level = []
-            for y in nxt:
-                dy = dist[y] - 1
-                if all(z in in_a for z in neighbours(y) if dist[z] == dy):
-                    in_a.add(y)
-                    level.append(y)
-        new = {}
-        h = []
-        for x in in_a:
-            best = min((dist[z] + 1 for z in neighbours(x) if z not in in_a), default=None)
-            if best is not None:
-                h.append((best, x))
-        heapq.heapify(h)
-        while h:
-            d, x = heapq.heappop(h)
-            if x in new:
-                continue
-            if d > distance:
-                return None
-            new[x] = d
-            for y in neighbours(x):
-                if y in in_a and y not in new:
-                    heapq.heappush(h, (d + 1, y))
-        if len(new) < len(in_a):
-            return None
-        return new
-
     while heap:
         _, v = heapq.heappop(heap)
         queued.discard(v)
         if v not in in_r or deg[v] - nfilled_l.get(v, 0) != 1:
             continue
-        new = try_distance(v)
+        new = _distances_without(v, dist, ptr_l, nbr_v_l, distance)
         if new is None:
             continue
         dist.update(new)
@@ -249,6 +181,84 @@ def skeletonize(mesh: Mesh, candidates: np.ndarray, probabilities: np.ndarray, d
     seams = np.zeros(mesh.n_edges, dtype=bool)
     seams[np.fromiter(active, dtype=np.int64, count=len(active))] = True
     return _open_filled_polygons(pt, seams, probabilities)
+
+
+def _candidate_graph(edges: np.ndarray, ce: np.ndarray, n_v: int):
+    """The static graph of the candidate edges ``ce`` (ids into ``edges (E, 2)``) as CSR over the ``n_v``
+    vertices, in Python lists for fast scalar access: ``(ptr, neighbour vertex, neighbour edge id, candidate
+    vertices (sorted array), candidate degree of every vertex (n_v,) array)``."""
+    a, b = edges[ce, 0], edges[ce, 1]
+    rows = np.r_[a, b]
+    order = np.argsort(rows, kind="stable")
+    nbr_v = np.r_[b, a][order]
+    nbr_e = np.r_[ce, ce][order]
+    counts = np.bincount(rows, minlength=n_v)
+    ptr = np.zeros(n_v + 1, dtype=np.int64)
+    np.cumsum(counts, out=ptr[1:])
+    return ptr.tolist(), nbr_v.tolist(), nbr_e.tolist(), unique(rows), counts
+
+
+def _polygon_fill(pt: PolygonTopology, ce: np.ndarray):
+    """Polygon fill counts of the candidate edges ``ce``: ``(polygons of each edge {e: (p0, p1)}, candidate edges
+    per touched polygon {p: n}, edges per touched polygon {p: n}, each touched polygon's corners, filled
+    polygons around each vertex {v: n})``; a polygon is around ``v`` when it has ``v`` as a corner, and filled
+    when all its edges are candidates."""
+    ep = pt.edge_polygons[ce]
+    edge_poly = dict(zip(ce.tolist(), ep.tolist()))
+    touched = unique(ep[ep >= 0])
+    pc_arr = np.bincount(ep[ep >= 0], minlength=pt.n_polygons)[touched]
+    ps_arr = np.diff(pt.edge_ptr)[touched]
+    pc_l = dict(zip(touched.tolist(), pc_arr.tolist()))
+    psize_l = dict(zip(touched.tolist(), ps_arr.tolist()))
+    poly_vertices = pt.polygon_vertices(touched)
+    nfilled_l: dict[int, int] = {}
+    for p in touched[pc_arr == ps_arr].tolist():
+        for v in poly_vertices[p]:
+            nfilled_l[v] = nfilled_l.get(v, 0) + 1
+    return edge_poly, pc_l, psize_l, poly_vertices, nfilled_l
+
+
+def _distances_without(v: int, dist: dict, ptr_l: list, nbr_v_l: list, distance: int) -> dict | None:
+    """New skeleton distances ``{vertex: d}`` if ``v`` leaves the remaining set, or None when some vertex would
+    exceed ``distance``. ``dist`` holds the current distances, ``ptr_l`` / ``nbr_v_l`` the candidate graph."""
+    def neighbours(x):
+        return nbr_v_l[ptr_l[x]:ptr_l[x + 1]]
+
+    in_a = {v}
+    level = [v]
+    while level:
+        nxt = set()
+        for x in level:
+            dx = dist[x] + 1
+            for y in neighbours(x):
+                if y not in in_a and dist[y] == dx:
+                    nxt.add(y)
+        level = []
+        for y in nxt:
+            dy = dist[y] - 1
+            if all(z in in_a for z in neighbours(y) if dist[z] == dy):
+                in_a.add(y)
+                level.append(y)
+    new = {}
+    h = []
+    for x in in_a:
+        best = min((dist[z] + 1 for z in neighbours(x) if z not in in_a), default=None)
+        if best is not None:
+            h.append((best, x))
+    heapq.heapify(h)
+    while h:
+        d, x = heapq.heappop(h)
+        if x in new:
+            continue
+        if d > distance:
+            return None
+        new[x] = d
+        for y in neighbours(x):
+            if y in in_a and y not in new:
+                heapq.heappush(h, (d + 1, y))
+    if len(new) < len(in_a):
+        return None
+    return new
 
 
 def _open_filled_polygons(pt: PolygonTopology, seams: np.ndarray, probabilities: np.ndarray) -> np.ndarray:

@@ -109,11 +109,12 @@ def preview_face_ratio(mesh: Mesh, seams: np.ndarray, faces: np.ndarray | None =
     shells holding them are solved (elsewhere D_f is meaningless)."""
     from core.uv.cut import make_discs
     from core.uv.distortion import face_distortion
-    from core.uv.flatten import lscm, normalize_shells
+    from core.uv.flatten import lscm_shells
+    from core.uv.shell_maps import normalize_shells
 
     _, _, cut = make_discs(mesh, seams)
     shells = np.arange(cut.n_shells) if faces is None else unique(cut.shell_of_face[faces])
-    uv = normalize_shells(cut, lscm(cut, shells))
+    uv = normalize_shells(cut, lscm_shells(cut, shells))
     uv = np.where(np.isfinite(uv), uv, 0.0)
     return face_distortion(mesh, uv[cut.faces], cut.shell_of_face)["r"]
 

@@ -7,7 +7,6 @@ they share a vertex and a UV value, so the map is split exactly at the seams: lo
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +14,18 @@ import numpy as np
 from core.errors import GraphSeamError, MeshError
 from core.io.atomic import atomic_write_json
 from core.mesh import Mesh
+from core.versioned import json_ready
 
 EXPORT_SUFFIXES = (".obj", ".glb", ".gltf")
+
+
+def check_export_path(path: str | Path) -> Path:
+    """``path`` if its suffix names an export format, else a clear error (checked before anything is written)."""
+    path = Path(path)
+    if path.suffix.lower() not in EXPORT_SUFFIXES:
+        raise GraphSeamError(f"{path}: cannot export a UV map to {path.suffix or 'a suffix-less file'} "
+                             f"(use one of {', '.join(EXPORT_SUFFIXES)})")
+    return path
 
 
 def export_uv_map(path: str | Path, mesh: Mesh, result) -> None:
@@ -40,24 +49,6 @@ def export_uv_map(path: str | Path, mesh: Mesh, result) -> None:
                               f"(use one of {', '.join(EXPORT_SUFFIXES)})")
 
 
-def _plain(x):
-    """JSON-ready copy: numpy scalars/arrays to Python, non-finite floats to None."""
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _plain(x.tolist())
-    if isinstance(x, (np.bool_, bool)):
-        return bool(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
-        return x if math.isfinite(x) else None
-    return x
-
-
 def write_report(path: str | Path, report: dict) -> None:
     """Write an unwrap report (or any dict of figures) as JSON, atomically."""
-    atomic_write_json(path, _plain(report))
+    atomic_write_json(path, json_ready(report))

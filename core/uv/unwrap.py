@@ -15,9 +15,11 @@ import numpy as np
 from core.uv.cut import cut_mesh, effective_seams, make_discs, relief_cuts
 from core.uv.distortion import FIGURES, distortion_report, seam_length
 from core.errors import GraphSeamError, MeshError
-from core.uv.flatten import METHOD_NAMES, SLIM_ITERATIONS, SLIM_TOLERANCE, carry_uv, flatten, folded_shells, refine
+from core.uv.flatten import flatten
 from core.mesh import Mesh, check_edge_array
 from core.uv.pack import PackOptions, pack, shelf_pack
+from core.uv.shell_maps import METHOD_NAMES, carry_uv, folded_shells
+from core.uv.slim import SLIM_ITERATIONS, SLIM_TOLERANCE, refine
 from core.versioned import from_versioned_dict, to_versioned_dict
 
 UNWRAP_SCHEMA_VERSION = 1
@@ -49,7 +51,7 @@ class UnwrapOptions:
         slim_seconds: time limit for the SLIM iterations (None: none); the map stays flip-free whenever SLIM
             stops.
         slim_work: size-aware SLIM budget in face-iterations (None: none): a solve over F faces runs at most
-            ``max(1, slim_work // F)`` iterations (``core.uv.flatten.slim_cap``). The default leaves every mesh up to
+            ``max(1, slim_work // F)`` iterations (``core.uv.slim.slim_cap``). The default leaves every mesh up to
             ``SLIM_WORK / slim_iterations`` (about 83k) faces its full ``slim_iterations``; a 1M-face mesh
             gets 2.
         packer: ``"xatlas"`` (tight), ``"shelf"`` (fast, for live previews) or ``"auto"`` (shelf for
@@ -163,6 +165,17 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
         if options.quality == "final":
             fr = refine(cut, fr, options.slim_iterations, options.slim_tolerance, options.slim_seconds,
                         slim_work=options.slim_work)
+    cut, cut_seams, added, fr = _relieve_folds(mesh, cut, cut_seams, added, fr, seconds, options)
+    seconds.update(fr.seconds)
+    if not np.isfinite(fr.uv).all():
+        raise GraphSeamError(f"{mesh.name}: flattening produced non-finite UVs")
+    return _finish(mesh, cut, added, fr, seconds, options)
+
+
+def _relieve_folds(mesh: Mesh, cut, cut_seams: np.ndarray, added: np.ndarray, fr, seconds: dict,
+                   options: UnwrapOptions):
+    """Up to ``RELIEF_ROUNDS`` rounds (final quality only) of relief cuts for disc shells that still fold, each
+    followed by flattening those shells again. Returns ``(cut, cut_seams, added, fr)``; adds to ``seconds``."""
     for _ in range(RELIEF_ROUNDS if options.quality == "final" else 0):
         # A shell that is a disc but still folds (a closed body opened by a two-edge cut, say) gets a slit from
         # its boundary to its farthest point, and those shells are flattened again. Final quality only: the live
@@ -183,9 +196,12 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
         fr = _flatten_again(old_cut, cut, fr, folded, options.quality, options)
         fr.seconds["lscm"] += lscm_before
         fr.seconds["slim"] = fr.seconds.get("slim", 0.0) + slim_before
-    seconds.update(fr.seconds)
-    if not np.isfinite(fr.uv).all():
-        raise GraphSeamError(f"{mesh.name}: flattening produced non-finite UVs")
+    return cut, cut_seams, added, fr
+
+
+def _finish(mesh: Mesh, cut, added: np.ndarray, fr, seconds: dict, options: UnwrapOptions) -> UnwrapResult:
+    """Pack the flattened shells ``fr`` of ``cut`` (when ``options.pack``), measure the map and assemble the
+    result and its report (``seconds`` gets the pack and distortion times and the total)."""
     t = time.perf_counter()
     utilization = None
     if options.pack:

@@ -92,3 +92,58 @@ def test_importing_every_core_module_loads_no_gui_package():
     assert "core.io.gltf" in report["modules"] and "core.cli.info" in report["modules"]
     assert report["errors"] == {}, "\n".join(f"{k}: {v}" for k, v in report["errors"].items())
     assert report["loaded"] == []
+
+
+def _architecture():
+    """scripts/architecture.py (the import graph the architecture diagram is drawn from)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("architecture", ROOT / "scripts" / "architecture.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+ALLOWED = {
+    # unit -> units it may import (each package's __init__.py says the same in words)
+    "base": set(),
+    "io": {"base"},
+    "uv": {"base", "io"},
+    "seams": {"base", "io", "uv"},
+    "learn": {"base", "io"},
+    "data": {"base", "io", "seams", "learn"},  # learn: only the torch-free config (checked below)
+    "pipeline": {"base", "io", "uv", "seams", "learn", "data"},
+    "cli": {"base", "io", "uv", "seams", "learn", "data", "pipeline"},
+}
+
+
+def test_every_stage_package_imports_only_what_its_docstring_allows():
+    arch = _architecture()
+    bad = []
+    for path in sorted(CORE.rglob("*.py")):
+        module = ".".join(path.relative_to(ROOT).with_suffix("").parts)
+        unit = arch.unit_of(module)
+        for name in sorted(arch.imports_of(path, module)):
+            target = arch.unit_of(name)
+            if target is None or target == unit:
+                continue
+            if target not in ALLOWED[unit]:
+                bad.append(f"{module} ({unit}) imports {name} ({target})")
+            elif unit == "data" and target == "learn" and not name.startswith("core.learn.config"):
+                bad.append(f"{module} (data) imports {name}: data may only use the torch-free core.learn.config")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_stage_rules_catch_an_upward_import():
+    arch = _architecture()
+    assert arch.unit_of("core.uv.unwrap") == "uv" and arch.unit_of("core.mesh") == "base"
+    assert "seams" not in ALLOWED[arch.unit_of("core.uv.cut")]
+    assert "learn" not in ALLOWED["seams"] and "pipeline" not in ALLOWED["learn"]
+
+
+def test_importing_the_cli_and_the_pipeline_without_a_model_loads_no_torch():
+    probe = ("import sys; import core.pipeline, core.cli, core.data.style_set, core.learn.recipes; "
+             "from core.cli import build_parser; build_parser(); print('torch' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.strip() == "False"

@@ -51,3 +51,16 @@ def test_wrong_length_edge_array_is_rejected():
     v, f = two_triangles()
     with pytest.raises(ValueError, match=r"one per canonical edge"):
         seams_to_cut_flags(Mesh(v, f), np.zeros(3, bool))
+
+
+def test_mesh_arrays_are_read_only_and_the_callers_stay_writeable():
+    v, f = two_triangles()
+    uv = np.zeros((2, 3, 2))
+    mesh = Mesh(v, f, corner_uvs=uv)
+    for name in ("vertices", "faces", "corner_uvs", "face_group", "diagonal_corners"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(mesh, name)[0] = 1
+    with pytest.raises(ValueError, match="read-only"):
+        mesh.with_vertices(v * 2).vertices[0, 0] = 5.0
+    # The mesh holds read-only views: the arrays it was built from are not frozen behind the caller's back.
+    assert v.flags.writeable and uv.flags.writeable

@@ -99,13 +99,19 @@ def test_bad_paths_and_models(tmp_path, data, capsys):
 def test_flags_build_the_train_config():
     from core.cli import build_parser
     from core.cli.train import build_config
-    from core.learn.config import fast_default, paper_default
+    from core.learn import recipes
 
     parser, _ = build_parser()
     args = parser.parse_args(["train", "x.obj", "--out", "m"])
-    assert build_config(args) == fast_default()
+    assert build_config(args) == recipes.fast()
     args = parser.parse_args(["train", "x.obj", "--arch", "gat", "--out", "m"])
-    assert build_config(args) == paper_default("gat")
+    assert build_config(args) == recipes.paper("gat")
+    for name in recipes.RECIPES:
+        args = parser.parse_args(["train", "x.obj", "--recipe", name, "--out", "m"])
+        assert build_config(args) == recipes.recipe(name)
+    args = parser.parse_args(["train", "x.obj", "--recipe", "tuned", "--arch", "gin", "--epochs", "7", "--out", "m"])
+    c = build_config(args)
+    assert c.model.arch == "gin" and c.max_epochs == 7 and c.features == recipes.tuned().features
     args = parser.parse_args(["train", "x.obj", "--arch", "gin", "--epochs", "9", "--patience", "3", "--lr", "0.1",
                               "--seam-weight", "20", "--dual", "augmented", "--seed", "5", "--out", "m"])
     c = build_config(args)

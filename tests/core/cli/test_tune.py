@@ -60,7 +60,7 @@ def test_tune_stores_the_chosen_settings_and_unwrap_starts_from_them(data, fresh
     assert main(["--quiet", "unwrap", str(cube), "--model", str(fresh_model), "--out", str(tmp_path / "a.obj"),
                  "--report", str(tmp_path / "a.json")]) == 0
     used = json.loads((tmp_path / "a.json").read_text())
-    assert used["postprocess"] == carried.to_dict() and "tuned" in used["postprocess_from"]
+    assert used["postprocess"] == carried.to_dict() and "the model's tuned settings" in capsys.readouterr().out
     # a flag given on the command line wins over the model's setting; the others stay the model's
     assert main(["--quiet", "unwrap", str(cube), "--model", str(fresh_model), "--out", str(tmp_path / "b.obj"),
                  "--threshold", "0.9", "--report", str(tmp_path / "b.json")]) == 0
@@ -73,12 +73,13 @@ def test_tune_stores_the_chosen_settings_and_unwrap_starts_from_them(data, fresh
     assert mode == {**carried.to_dict(), "dst_keep_seams": flipped == "keep"}
 
 
-def test_a_model_without_tuned_settings_unwraps_with_the_defaults(data, model_dir, tmp_path):
+def test_a_model_without_tuned_settings_unwraps_with_the_defaults(data, model_dir, tmp_path, capsys):
     from core.seams.postprocess import PostprocessParams
     assert main(["--quiet", "unwrap", str(data[0] / "cube1.obj"), "--model", str(model_dir), "--out",
                  str(tmp_path / "a.obj"), "--report", str(tmp_path / "a.json")]) == 0
     used = json.loads((tmp_path / "a.json").read_text())
-    assert used["postprocess"] == PostprocessParams().to_dict() and used["postprocess_from"].startswith("the defaults")
+    assert used["postprocess"] == PostprocessParams().to_dict()
+    assert "post-processing: the defaults" in capsys.readouterr().out
 
 
 def test_dry_run_and_out_leave_the_model_folder_alone(data, fresh_model, tmp_path, capsys):

@@ -4,7 +4,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from core.cli import main as cli_main
-from core.data.decimate import corner_wedges, decimate, seam_preservation_problems
+from core.data.collapse import corner_wedges
+from core.data.decimate import decimate, seam_preservation_problems
 from core.data.demo import demo_character
 from core.errors import GraphSeamError, MeshError
 from core.io import load_mesh

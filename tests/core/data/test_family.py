@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from core.cli import main as cli_main
-from core.data.family import (BodyFamily, FamilyError, _ages, body_obj_text, macro_weights, parse_target,
-                         polygons_from_triangles, sample_bodies)
+from core.data.family import BodyFamily, FamilyError, _ages, macro_weights, parse_target, sample_bodies
+from core.io.obj import mesh_obj_text
+from core.io.polygons import polygons_from_triangles
 from core.io import load_mesh
 from core.mesh import Mesh, shell_labels
 from tests.conftest import require_data
@@ -90,7 +91,7 @@ def test_quads_restored_on_write(tmp_path, mh_body):
     quads, tris = polygons_from_triangles(mh_body)
     assert quads.shape == (13378, 4) and len(np.unique(tris)) == mh_body.n_faces
     path = tmp_path / "b.obj"
-    path.write_text(body_obj_text(mh_body))
+    path.write_text(mesh_obj_text(mh_body, group="body", quads=True))
     back = load_mesh(path)
     assert back.metadata["n_polygons"] == 13378
     assert back.n_polygon_edges == 26756

@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 from core.cli.info import mesh_info
 from core.errors import MeshError, MeshRepairWarning
 from core.io import load_mesh
-from core.io.gltf import read_gltf, split_corners, weld_positions, write_gltf
+from core.io.gltf import read_gltf, split_corners, write_gltf
+from core.io.polygons import weld_positions
 from core.mesh import Mesh, shell_labels
 from tests.conftest import require_data
 

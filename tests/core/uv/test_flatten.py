@@ -4,7 +4,8 @@ import trimesh
 
 from core.uv.cut import cut_mesh, make_discs
 from core.uv.distortion import distortion_report
-from core.uv.flatten import METHOD_SLIM, METHOD_TUTTE, flatten, normalize_shells, signed_areas, tutte
+from core.uv.flatten import flatten, tutte
+from core.uv.shell_maps import METHOD_SLIM, METHOD_TUTTE, normalize_shells, signed_areas
 from core.mesh import Mesh
 from tests.core.learning_meshes import uv_cube
 from tests.core.uv.test_cut import grid
@@ -83,7 +84,7 @@ def test_normalize_mirrors_negative_shells():
 
 
 def test_slim_cap_is_size_aware():
-    from core.uv.flatten import slim_cap
+    from core.uv.slim import slim_cap
     assert slim_cap(12, None, 10**7) == 12
     assert slim_cap(12, 2_500_000, 12_672) == 12
     assert slim_cap(12, 2_500_000, 1_026_432) == 2
@@ -102,7 +103,7 @@ def test_slim_budget_keeps_the_map_flip_free_and_reports_iterations():
 
 
 def test_flatten_only_some_shells_keeps_the_others():
-    from core.uv.flatten import carry_uv
+    from core.uv.shell_maps import carry_uv
     cube = uv_cube(3)
     cut = cut_mesh(cube, cube.uv_seams)
     base = flatten(cut, "preview")

@@ -10,7 +10,10 @@ from core.uv import parametrize as P
 from core.uv import sparse_solve
 from core.uv.cut import cut_mesh, make_discs
 from core.uv.distortion import distortion_report
-from core.uv.flatten import _pins, _sub, fill_holes, flatten, signed_areas
+from core.uv.flatten import fill_holes, flatten
+from core.uv.flatten import lscm_pins as _pins
+from core.uv.shell_maps import shell_submesh as _sub
+from core.uv.shell_maps import signed_areas
 from core.mesh import Mesh
 from tests.core.learning_meshes import uv_cube
 from tests.core.uv.test_cut import grid
