@@ -1,11 +1,14 @@
 """Seam controls (slider + number box per parameter, DST, seam source, tools) and the stats panel.
 
-Each control writes to the document and follows it back (signals blocked while it does), so the two never loop.
+Each control writes to the document (the tool rows: to the tool controller) and follows it back (signals blocked
+while it does), so the two never loop.
 """
 
 from __future__ import annotations
 
 from PySide6 import QtCore, QtWidgets
+
+from .tools import TOOLS
 
 SLIDER_STEPS = 1000
 
@@ -64,9 +67,10 @@ class SliderSpin(QtWidgets.QWidget):
 
 
 class ControlsPanel(QtWidgets.QWidget):
-    def __init__(self, document, parent=None):
+    def __init__(self, document, tools, parent=None):
         super().__init__(parent)
         self.doc = document
+        self.tools = tools
         form = QtWidgets.QFormLayout(self)
         self.threshold = SliderSpin(0.0, 1.0, decimals=3)
         self.skeleton = SliderSpin(0, 10)
@@ -86,7 +90,7 @@ class ControlsPanel(QtWidgets.QWidget):
         form.addRow(self.ends)
         form.addRow(self.shells)
         self.tool = QtWidgets.QComboBox()
-        self.tool.addItems(["view", "add", "erase", "path", "brush", "brush_erase"])
+        self.tool.addItems(list(TOOLS))
         self.brush = QtWidgets.QDoubleSpinBox()
         self.brush.setRange(0.5, 50.0)
         self.brush.setSuffix(" edge lengths")
@@ -101,27 +105,27 @@ class ControlsPanel(QtWidgets.QWidget):
         self.dst.toggled.connect(lambda on: document.set_settings(dst=on))
         self.ends.toggled.connect(lambda on: document.set_settings(seam_ends=on))
         self.source.currentTextChanged.connect(document.set_seam_source)
-        self.shells.toggled.connect(document.set_show_shells)
-        self.tool.currentTextChanged.connect(document.set_tool)
-        self.brush.valueChanged.connect(lambda v: document.set_brush(radius=v))
-        self.metric.currentTextChanged.connect(lambda m: document.set_brush(metric=m))
+        self.shells.toggled.connect(tools.set_show_shells)
+        self.tool.currentTextChanged.connect(tools.set_tool)
+        self.brush.valueChanged.connect(lambda v: tools.set_brush(radius=v))
+        self.metric.currentTextChanged.connect(lambda m: tools.set_brush(metric=m))
         document.settings_changed.connect(self.follow)
-        document.tool_changed.connect(self.follow)
+        tools.tool_changed.connect(self.follow)
         document.mesh_changed.connect(self.follow)
         self.follow()
 
     def follow(self) -> None:
-        s = self.doc.settings
+        s, tools = self.doc.settings, self.tools
         self.threshold.set_value(s.threshold)
         self.skeleton.set_value(s.skeleton_distance)
         self.min_shell.set_value(s.min_shell_faces)
         for widget, setter in ((self.dst, lambda: self.dst.setChecked(s.dst)),
                                (self.ends, lambda: self.ends.setChecked(s.seam_ends)),
                                (self.source, lambda: self.source.setCurrentText(self.doc.seam_source)),
-                               (self.shells, lambda: self.shells.setChecked(self.doc.show_shells)),
-                               (self.tool, lambda: self.tool.setCurrentText(self.doc.tool)),
-                               (self.brush, lambda: self.brush.setValue(self.doc.brush_radius)),
-                               (self.metric, lambda: self.metric.setCurrentText(self.doc.brush_metric))):
+                               (self.shells, lambda: self.shells.setChecked(tools.show_shells)),
+                               (self.tool, lambda: self.tool.setCurrentText(tools.tool)),
+                               (self.brush, lambda: self.brush.setValue(tools.brush_radius)),
+                               (self.metric, lambda: self.metric.setCurrentText(tools.brush_metric))):
             with QtCore.QSignalBlocker(widget):
                 setter()
 

@@ -22,6 +22,7 @@ from .controls import ControlsPanel, StatsPanel
 from .document import Document
 from .style_model import StyleSetModel
 from .style_panel import StylePanel
+from .tools import ToolController
 from .uv_view import UVView
 from .workers import ProcessWorker, process_events_until
 from .view3d import MeshView
@@ -40,16 +41,17 @@ class MainWindow(QtWidgets.QMainWindow):
         self.setWindowTitle("GraphSeam")
         self.setAcceptDrops(True)
         self.doc = Document(self)
+        self.tools = ToolController(self.doc, self)
         self._exports = ProcessWorker(self, name="graphseam-export")  # started on the first export
         self.style = StyleSetModel(self.doc, parent=self)
-        self.view3d = MeshView(self.doc)
+        self.view3d = MeshView(self.doc, self.tools)
         self.uv_view = UVView(self.doc)
         splitter = QtWidgets.QSplitter(QtCore.Qt.Horizontal)
         splitter.addWidget(self.view3d)
         splitter.addWidget(self.uv_view)
         splitter.setSizes([700, 500])
         self.setCentralWidget(splitter)
-        self.controls = ControlsPanel(self.doc)
+        self.controls = ControlsPanel(self.doc, self.tools)
         self.stats = StatsPanel(self.doc)
         right = QtWidgets.QWidget()
         rl = QtWidgets.QVBoxLayout(right)
@@ -71,7 +73,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.doc.mesh_changed.connect(self._on_mesh)
         self.doc.opened.connect(self._on_opened)
         self.doc.settings_changed.connect(self._sync_checks)
-        self.doc.tool_changed.connect(self._sync_checks)
+        self.tools.tool_changed.connect(self._sync_checks)
         self.doc.model_changed.connect(self._on_model)
         self.doc.undo_stack.indexChanged.connect(lambda _i: self._autosave_timer.start())
         self._autosave_timer = QtCore.QTimer(self)
@@ -160,21 +162,28 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def export_uv(self, path: str | Path, wait: bool = False) -> bool:
         """Write the current seams' final-quality UV map (OBJ or glTF/GLB) in the background."""
-        return self._export(pipeline.export_job, path, None, "UV map", wait)
+        doc = self.doc
+        if doc.mesh is None or doc.seams is None:
+            return False
+        return self._export(pipeline.export_job, (doc.mesh, doc.seams.copy(), str(path)), path, "UV map", wait)
 
     def export_report(self, path: str | Path, wait: bool = False) -> bool:
-        """Write the JSON report of the current seams' final-quality UV map (plus TPR/FPR/F1 vs the labels)."""
-        extra = {k: v for k, v in self.doc.stats().items() if k in ("tpr", "fpr", "f1")}
-        return self._export(pipeline.report_job, path, extra, "report", wait)
+        """Write the JSON report of the current map: what ``graphseam unwrap --report`` writes for the same mesh,
+        seams and settings (with the rates against the labels when the seams are the model's)."""
+        doc = self.doc
+        if doc.mesh is None or doc.seams is None:
+            return False
+        from_model = doc.seam_source == "prediction" and doc.probabilities is not None
+        source = ("prediction", doc.probabilities) if from_model else ("labels", doc.seams.copy())
+        labels = doc.labels if from_model else None
+        return self._export(pipeline.report_job, (doc.mesh, source, doc.settings, str(path), labels), path,
+                            "report", wait)
 
-    def _export(self, fn, path, extra, what: str, wait: bool) -> bool:
+    def _export(self, fn, args: tuple, path, what: str, wait: bool) -> bool:
         """Run an export job (final unwrap + atomic write) in the export process: SLIM takes seconds on a big mesh
         and the window must stay live. Returns at once (True: started) unless ``wait``; then whether it was
         written."""
         doc = self.doc
-        if doc.mesh is None or doc.seams is None:
-            return False
-        args = (doc.mesh, doc.seams.copy(), str(path)) + (() if extra is None else (extra,))
         job = self._exports.submit(fn, *args)
         outcome: list[bool] = []
         job.signals.message.connect(lambda kind, _p: (outcome.append(True), doc.status.emit(
@@ -186,6 +195,10 @@ class MainWindow(QtWidgets.QMainWindow):
             return True
         process_events_until(lambda: bool(outcome) or not self._exports.busy, 600000)
         return bool(outcome and outcome[0])
+
+    def wait_exports(self, msecs: int = 600000) -> bool:
+        """Process events until every export started has been written or has failed (tests, closing)."""
+        return self._exports.wait(msecs)
 
     def export_uv_dialog(self) -> None:
         path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Export UV map", "", "OBJ (*.obj);;glTF (*.glb *.gltf)")
@@ -242,35 +255,36 @@ class MainWindow(QtWidgets.QMainWindow):
         self.view3d.clear_path()
 
     def tool_view(self):
-        self.doc.set_tool("view")
+        self.tools.set_tool("view")
 
     def tool_add(self):
-        self.doc.set_tool("add")
+        self.tools.set_tool("add")
 
     def tool_erase(self):
-        self.doc.set_tool("erase")
+        self.tools.set_tool("erase")
 
     def tool_path(self):
-        self.doc.set_tool("path")
+        self.tools.set_tool("path")
 
     def tool_brush(self):
-        self.doc.set_tool("brush")
+        self.tools.set_tool("brush")
 
     def tool_brush_erase(self):
-        self.doc.set_tool("brush_erase")
+        self.tools.set_tool("brush_erase")
 
     def reset_view(self) -> None:
         self.view3d.reset_view()
         self.uv_view.reset_view()
 
     def toggle_shells(self, on: bool) -> None:
-        self.doc.set_show_shells(on)
+        self.tools.set_show_shells(on)
 
     def toggle_labels(self, on: bool) -> None:
         self.doc.set_seam_source("labels" if on else "prediction")
 
     def _sync_checks(self) -> None:
-        for name, value in (("show_shells", self.doc.show_shells), ("show_labels", self.doc.seam_source == "labels")):
+        checks = (("show_shells", self.tools.show_shells), ("show_labels", self.doc.seam_source == "labels"))
+        for name, value in checks:
             action = self.actions[name]
             with QtCore.QSignalBlocker(action):
                 action.setChecked(value)
@@ -326,12 +340,12 @@ class MainWindow(QtWidgets.QMainWindow):
         if not saved.matches(self.doc.mesh):
             self.show_error(f"{saved.mesh_key}: the mesh changed since the edits were saved; not restored")
             return False
-        return self.doc.push_edit(edits.replace_labels(self.doc.mesh, self.doc._editable_labels(), saved.labels,
+        return self.doc.push_edit(edits.replace_labels(self.doc.mesh, self.doc.editable_labels(), saved.labels,
                                                        "restore unsaved edits"))
 
     def closeEvent(self, event) -> None:
         self.style.shutdown()
-        self._exports.wait(600000)  # an export in progress is the user's file: let it finish
+        self.wait_exports(600000)  # an export in progress is the user's file: let it finish
         self._exports.stop()
         self.doc.shutdown()
         recovery.clear_recovery()  # a clean exit: nothing to recover

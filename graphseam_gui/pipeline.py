@@ -15,27 +15,21 @@ from pathlib import Path
 
 import numpy as np
 
+from core import pipeline as core_pipeline
 from core.data import demo
-
-from core.uv import export
-
-from core.seams import labels
-
-from core.learn import metrics
-
-from core.seams import postprocess as core_postprocess
-
-from core.seams import tuning as pp_tuning
-
-from core.uv import unwrap as core_unwrap
-from core.learn.config import TrainConfig, fast_default
 from core.errors import GraphSeamError, ModelError
 from core.io import load_mesh as core_load_mesh
-from core.io.atomic import atomic_write_json
+from core.learn import metrics, recipes
+from core.learn.config import TrainConfig
 from core.mesh import Mesh, shell_labels
+from core.resources import bundled_model_dir
+from core.seams import labels
+from core.seams import postprocess as core_postprocess
+from core.seams import tuning as pp_tuning
+from core.uv import export
+from core.uv.unwrap import UnwrapOptions
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_MODEL_DIR = ROOT / "resources" / "models" / "default"
+DEFAULT_MODEL_DIR = bundled_model_dir()
 _PP_DEFAULTS = core_postprocess.PostprocessParams()
 
 
@@ -114,7 +108,7 @@ def load_model(model_dir: str | Path):
     model_dir = Path(model_dir)
     if not model_dir.is_dir():
         raise ModelError(f"{model_dir}: model folder not found")
-    from core import checkpoint  # torch: imported only where a model is used (the refine/export processes never
+    from core.learn import checkpoint  # torch: imported only where a model is used (the refine/export processes never
 
     return checkpoint.load_model(model_dir)
 
@@ -145,29 +139,18 @@ def predict_job(emit, mesh: Mesh, model) -> tuple[np.ndarray, float]:
     return _timed(predict, mesh, model)
 
 
-# --- post-processing and unwrapping ----------------------------------------------------------------------------
+# --- post-processing and unwrapping (core.pipeline) -------------------------------------------------------
 
 def postprocess(mesh: Mesh, probabilities: np.ndarray, settings: SeamSettings) -> np.ndarray:
-    """Seams ``(E,)`` bool from probabilities, exactly as ``core.seams.postprocess.postprocess`` gives them."""
-    return np.asarray(core_postprocess.postprocess(mesh, probabilities, settings.postprocess_params()), dtype=bool)
-
-
-def postprocess_in_two_steps(mesh: Mesh, probabilities: np.ndarray, settings: SeamSettings):
-    """The same seams as :func:`postprocess`, as a generator: first the seams before the Distortion Steiner Tree
-    (threshold, skeleton, small shells, seam ends: fast), then, when DST is on, the final seams. Lets the app show
-    seams while DST (which needs an unwrap of its own) is still running."""
-    params = settings.postprocess_params()
-    merged = core_postprocess.pre_dst_seams(mesh, probabilities, params)
-    quick = core_postprocess.ends_seams(mesh, probabilities, merged, params)
-    yield np.asarray(quick, dtype=bool), not params.dst
-    if params.dst:
-        final = core_postprocess.ends_seams(mesh, probabilities, core_postprocess.dst_seams(mesh, merged, params),
-                                            params)
-        yield np.asarray(final, dtype=bool), True
+    """Seams ``(E,)`` bool from probabilities, exactly as ``core.pipeline.run`` gives them."""
+    found = core_pipeline.run(mesh, probabilities=probabilities, params=settings.postprocess_params(),
+                              unwrap_map=False)
+    return np.asarray(found.seams, dtype=bool)
 
 
 def update_job(emit, mesh: Mesh, source: tuple, settings: SeamSettings) -> None:
-    """What the app recomputes after a settings change (run in the worker process).
+    """What the app recomputes after a settings change (run in the worker process), through
+    ``core.pipeline.live_steps``.
 
     ``source`` is ``("prediction", probabilities)``, ``("labels", labels)`` or ``("none", None)``. Emits
     ``("seams", (seams, shells(mesh, seams), final, seconds))``: for a prediction first the seams before DST
@@ -175,13 +158,17 @@ def update_job(emit, mesh: Mesh, source: tuple, settings: SeamSettings) -> None:
     """
     start = time.perf_counter()
     kind, values = source
-    if kind == "prediction":
-        steps = postprocess_in_two_steps(mesh, values, settings)
-    else:
-        steps = [(values if kind == "labels" else np.zeros(mesh.n_edges, dtype=bool), True)]
-    for seams, final in steps:
-        emit("seams", (seams, shells(mesh, seams), final, time.perf_counter() - start))
-    emit("unwrap", _timed(unwrap, mesh, seams, settings.quality))
+    given = ({"probabilities": values} if kind == "prediction" else
+             {"seams": values if kind == "labels" else np.zeros(mesh.n_edges, dtype=bool)})
+    t = start
+    for step in core_pipeline.live_steps(mesh, **given, params=settings.postprocess_params(),
+                                         options=UnwrapOptions(quality=settings.quality)):
+        if step[0] == "seams":
+            _, seams, final = step
+            emit("seams", (np.asarray(seams, dtype=bool), shells(mesh, seams), final, time.perf_counter() - start))
+            t = time.perf_counter()
+        else:
+            emit("unwrap", (step[1], time.perf_counter() - t))
 
 
 def refine_job(emit, mesh: Mesh, seams: np.ndarray):
@@ -191,8 +178,8 @@ def refine_job(emit, mesh: Mesh, seams: np.ndarray):
 
 
 def unwrap(mesh: Mesh, seams: np.ndarray, quality: str = "preview"):
-    """``core.uv.unwrap.unwrap``: corner_uvs (F,3,2), shell_of_face, face_ratio, flipped, report."""
-    return core_unwrap.unwrap(mesh, seams, core_unwrap.UnwrapOptions(quality=quality))
+    """The pipeline's map of ``seams``: corner_uvs (F,3,2), shell_of_face, face_ratio, flipped, report."""
+    return core_pipeline.run(mesh, seams=seams, options=UnwrapOptions(quality=quality)).unwrap
 
 
 def export_uv_map(path: str | Path, mesh: Mesh, result) -> None:
@@ -200,24 +187,27 @@ def export_uv_map(path: str | Path, mesh: Mesh, result) -> None:
     export.export_uv_map(path, mesh, result)
 
 
-def write_report(path: str | Path, report: dict) -> None:
-    atomic_write_json(path, _plain(report))
-
-
 def export_job(emit, mesh: Mesh, seams: np.ndarray, path: str) -> dict:
     """File > Export UV map (run in the export process): the final-quality unwrap of ``seams``, written
     atomically to ``path``; returns the report."""
-    result = unwrap(mesh, seams, "final")
-    _write(path, export_uv_map, path, mesh, result)
-    return _plain(result.report)
+    result = core_pipeline.run(mesh, seams=seams, options=UnwrapOptions(quality="final"))
+    _write(path, core_pipeline.write_outputs, mesh, result.unwrap, path)
+    return result.report()
 
 
-def report_job(emit, mesh: Mesh, seams: np.ndarray, path: str, extra: dict) -> dict:
-    """File > Export report (run in the export process): every figure of the final-quality unwrap of ``seams``
-    plus ``extra`` (TPR/FPR/F1 against the labels), written atomically to ``path`` as JSON."""
-    report = {**unwrap(mesh, seams, "final").report, **extra}
-    _write(path, write_report, path, report)
-    return _plain(report)
+def report_job(emit, mesh: Mesh, source: tuple, settings: SeamSettings, path: str,
+               labels: np.ndarray | None = None) -> dict:
+    """File > Export report (run in the export process): ``core.pipeline``'s report of the final-quality map,
+    written atomically to ``path`` as JSON, exactly what ``graphseam unwrap --report`` writes for the same mesh,
+    seams and settings. ``source`` is ``("prediction", probabilities)`` (post-processed with ``settings``) or
+    ``("labels", seams)``; with ``labels`` the report holds the seams' rates against them."""
+    kind, values = source
+    given = {"probabilities": values} if kind == "prediction" else {"seams": values}
+    result = core_pipeline.run(mesh, **given, params=settings.postprocess_params(),
+                               options=UnwrapOptions(quality="final"))
+    figures = result.report(labels=labels)
+    _write(path, core_pipeline.write_report, path, figures)
+    return figures
 
 
 def _write(path: str, fn, *args) -> None:
@@ -226,18 +216,6 @@ def _write(path: str, fn, *args) -> None:
         fn(*args)
     except OSError as exc:
         raise GraphSeamError(f"{path}: {exc.strerror or exc}") from exc
-
-
-def _plain(obj):
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return obj
 
 
 def shells(mesh: Mesh, seams: np.ndarray) -> tuple[int, np.ndarray]:
@@ -254,14 +232,10 @@ def seam_metrics(seams: np.ndarray, truth: np.ndarray) -> dict:
 
 # --- training --------------------------------------------------------------------------------------------------
 
-RETRAIN_DEFAULTS = {"max_epochs": 60, "patience": 15, "max_seconds": 120.0}
-"""The one-click retrain: the core's fast default model, bounded so that a retrain takes about two minutes."""
-
-
 def retrain_config(**overrides) -> TrainConfig:
-    """``core.learn.config.fast_default()`` (the recipe chosen by benchmark for quick retrains), bounded by
-    :data:`RETRAIN_DEFAULTS`, with ``overrides`` on top."""
-    return replace(fast_default(), **{**RETRAIN_DEFAULTS, **overrides})
+    """The one-click retrain's settings: ``core.learn.recipes.retrain()`` (the fast recipe bounded to about two
+    minutes) with ``overrides`` on top."""
+    return replace(recipes.retrain(), **overrides)
 
 
 def train(train_set, val_set, config: TrainConfig, progress=None, cancel=None):

@@ -36,7 +36,7 @@ class PlotView(QtWidgets.QWidget):
         self._render_timer = QtCore.QTimer(self)
         self._render_timer.setSingleShot(True)
         self._render_timer.setInterval(0)
-        self._render_timer.timeout.connect(self.render_now)
+        self._render_timer.timeout.connect(self._render_due)
         self.renders = 0
 
     def clear_scene(self) -> None:
@@ -48,6 +48,9 @@ class PlotView(QtWidgets.QWidget):
     def request_render(self) -> None:
         """Render once when control returns to the event loop (many changes in a row cost one render)."""
         self._render_timer.start()
+
+    def _render_due(self) -> None:
+        self.render_now()  # looked up at each render: a wrapper (bench/bench_gui.py's probe) also sees these
 
     def render_now(self) -> None:
         self._render_timer.stop()

@@ -37,17 +37,17 @@ def lines_cells(edges: np.ndarray) -> np.ndarray:
 
 
 class MeshView(PlotView):
-    def __init__(self, document, parent=None):
+    def __init__(self, document, tools, parent=None):
         super().__init__(document, background="#2b2d31", pick_tolerance=0.004, parent=parent)
+        self.tools = tools  # a ToolController: what the left button does
         self.surface = self.edges_poly = self.seams_poly = None
         self.surface_actor = self.edges_actor = self.seams_actor = self.marker_actor = None
         self._path_start = -1
-        self._stroking = False
         document.mesh_changed.connect(self.on_mesh)
         document.probabilities_changed.connect(self.on_probabilities)
         document.seams_changed.connect(self.on_seams)
         document.selection_changed.connect(lambda _s: self.on_faces())
-        document.tool_changed.connect(self.on_faces)
+        tools.tool_changed.connect(self.on_faces)
 
     # --- drawing -----------------------------------------------------------------------------------------------
 
@@ -105,7 +105,7 @@ class MeshView(PlotView):
             return
         doc = self.doc
         self.surface.cell_data["rgb"][:] = face_colors(doc.mesh.n_faces, doc.shell_of_face, doc.selected_shell,
-                                                       doc.show_shells)
+                                                       self.tools.show_shells)
         self.surface.Modified()
         self.request_render()
 
@@ -148,7 +148,7 @@ class MeshView(PlotView):
     def click(self, x: float, y: float) -> None:
         """What a left click (no drag) does with the current tool."""
         doc = self.doc
-        tool = doc.tool
+        tool = self.tools.tool
         if tool == "view":
             _edge, face, _p = self.pick(x, y)
             doc.select_shell(int(doc.shell_of_face[face]) if face >= 0 else -1)
@@ -178,13 +178,15 @@ class MeshView(PlotView):
     def brush_at(self, x: float, y: float) -> None:
         vertex = self.pick_vertex(x, y)
         if vertex >= 0:
-            self.doc.stroke_dab(self.doc.brush_edges(vertex), self.doc.tool == "brush")
+            tools = self.tools
+            tools.stroke_dab(tools.brush_edges(vertex), tools.tool == "brush")
 
     def eventFilter(self, obj, event) -> bool:
         kind = event.type()
         if kind not in (QtCore.QEvent.MouseButtonPress, QtCore.QEvent.MouseButtonRelease, QtCore.QEvent.MouseMove):
             return False
-        tool = self.doc.tool
+        tools = self.tools
+        tool = tools.tool
         pos = event.position()
         left = event.button() == QtCore.Qt.LeftButton or bool(event.buttons() & QtCore.Qt.LeftButton)
         if not left or self.doc.mesh is None:
@@ -199,14 +201,12 @@ class MeshView(PlotView):
             return False  # orbiting stays with VTK
         if tool in ("brush", "brush_erase"):
             if kind == QtCore.QEvent.MouseButtonPress:
-                self._stroking = True
-                self.doc.begin_stroke()
+                tools.begin_stroke()
                 self.brush_at(pos.x(), pos.y())
-            elif kind == QtCore.QEvent.MouseMove and self._stroking:
+            elif kind == QtCore.QEvent.MouseMove and tools.stroking:
                 self.brush_at(pos.x(), pos.y())
-            elif kind == QtCore.QEvent.MouseButtonRelease and self._stroking:
-                self._stroking = False
-                self.doc.end_stroke(erase=tool == "brush_erase")
+            elif kind == QtCore.QEvent.MouseButtonRelease and tools.stroking:
+                tools.end_stroke(erase=tool == "brush_erase")
             return True
         if kind == QtCore.QEvent.MouseButtonRelease:
             self.click(pos.x(), pos.y())

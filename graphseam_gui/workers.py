@@ -148,6 +148,12 @@ class ProcessWorker(QtCore.QObject):
         child = self._child
         return None if child is None else child.proc.pid
 
+    @property
+    def process(self) -> subprocess.Popen | None:
+        """The current child process (None before the first job or after ``stop``): tests watch it exit."""
+        child = self._child
+        return None if child is None else child.proc
+
     # --- jobs --------------------------------------------------------------------------------------------------
 
     def put(self, key: str, value) -> None:

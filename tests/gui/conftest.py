@@ -75,14 +75,14 @@ def window(shared_window, tiny_model_dir, tiny_settings):
         doc.undo_stack.clear()
         doc.labels = doc.mesh.uv_seams.copy()
         doc.labels_changed.emit()
-    doc.set_tool("view")
-    doc.set_show_shells(False)
+    w.tools.set_tool("view")
+    w.tools.set_show_shells(False)
     doc.select_shell(-1)
     if doc.settings != tiny_settings:
         doc.settings = tiny_settings
         doc.settings_changed.emit()
     doc.set_seam_source("prediction")
-    doc.request_update(immediate=True)
+    doc.scheduler.request_update(immediate=True)
     assert doc.wait_idle(60000)
     return w
 

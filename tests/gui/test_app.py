@@ -170,11 +170,12 @@ def test_export_uv_map_and_report(window, tmp_path):
     report = tmp_path / "report.json"
     assert window.export_report(report, wait=True)
     data = json.loads(report.read_text())
-    assert data["flips"] == 0 and data["shells"] >= 1 and "tpr" in data
+    assert data["flips"] == 0 and data["shells"] >= 1
+    assert {"tpr", "fpr", "f1"} <= set(data["against_labels"]) and data["seams"] == int(doc.seams.sum())
     # exports run in their own process: the call returns at once and the file appears when it is written
     later = tmp_path / "later.glb"
     assert window.export_uv(later) and not later.exists()
-    assert window._exports.wait(120000) and later.is_file()
+    assert window.wait_exports(120000) and later.is_file()
     # a file that cannot be written is an error naming it; the window stays usable
     errors_before = len(window.errors)
     assert not window.export_uv(tmp_path / "map.fbx", wait=True)
@@ -199,12 +200,12 @@ def test_a_crashed_worker_process_is_replaced_and_the_window_survives(window):
     import signal
 
     doc = window.doc
-    pid = doc._updates.pid
+    pid = doc.scheduler.updates_pid
     assert pid is not None and pid != os.getpid()
     os.kill(pid, signal.SIGKILL)
     set_threshold_for_some_seams(window, 0.93)  # an update in flight when, or after, the child died
     set_threshold_for_some_seams(window, 0.91)
-    assert doc._updates.pid not in (None, pid)
+    assert doc.scheduler.updates_pid not in (None, pid)
     assert np.array_equal(doc.seams, pipeline.postprocess(doc.mesh, doc.probabilities, doc.settings))
     assert doc.unwrap_result is not None and len(doc.unwrap_result.corner_uvs) == doc.mesh.n_faces
 
@@ -306,10 +307,13 @@ def test_two_step_update_ends_on_exactly_the_postprocess_seams(dst):
     mesh = pipeline.demo_mesh(0)
     p = noisy_probabilities(mesh, mesh.uv_seams, seed=2)
     settings = pipeline.SeamSettings(dst=dst)
-    steps = list(pipeline.postprocess_in_two_steps(mesh, p, settings))
-    assert len(steps) == (2 if dst else 1) and steps[-1][1] is True
-    assert all(not final for _, final in steps[:-1])
+    emitted = []
+    pipeline.update_job(lambda kind, payload: emitted.append((kind, payload)), mesh, ("prediction", p), settings)
+    steps = [payload for kind, payload in emitted if kind == "seams"]
+    assert len(steps) == (2 if dst else 1) and steps[-1][2] is True
+    assert all(not final for _, _, final, _ in steps[:-1])
     assert np.array_equal(steps[-1][0], pipeline.postprocess(mesh, p, settings))
+    assert [kind for kind, _ in emitted][-1] == "unwrap"
 
 
 def test_a_model_with_tuned_settings_moves_the_controls_to_them(window, tiny_model_dir, tmp_path):

@@ -37,7 +37,7 @@ def test_click_edit_then_undo_redo_restores_labels_bit_for_bit(window):
     face = front_face(window)
     a, b = doc.mesh.faces[face][:2]
     x, y = display_point(window.view3d, doc.mesh.vertices[[a, b]].mean(axis=0))
-    doc.set_tool("add")
+    window.tools.set_tool("add")
     window.view3d.click(x, y)
     added = np.flatnonzero(doc.labels != labels0)
     assert len(added) == 1 and doc.labels[added[0]]
@@ -48,7 +48,7 @@ def test_click_edit_then_undo_redo_restores_labels_bit_for_bit(window):
     assert window.view3d.seams_poly.n_cells == int(doc.labels.sum())
     after_click = doc.labels.copy()
     # a path between two vertices: one undo step
-    doc.set_tool("path")
+    window.tools.set_tool("path")
     doc.add_path(int(doc.mesh.faces[face][0]), int(doc.mesh.faces[face_far(doc, face)][0]))
     after_path = doc.labels.copy()
     assert after_path.sum() > after_click.sum()
@@ -67,10 +67,10 @@ def face_far(doc, face):
 
 
 def test_brush_stroke_with_the_mouse_is_one_undo_step(qtbot, window):
-    doc = window.doc
+    doc, tools = window.doc, window.tools
     labels0 = doc.labels.copy()
-    doc.set_tool("brush")
-    doc.set_brush(radius=3.0)
+    tools.set_tool("brush")
+    tools.set_brush(radius=3.0)
     face = front_face(window)
     widget = window.view3d.plotter.interactor
     x, y = display_point(window.view3d, doc.mesh.vertices[doc.mesh.faces[face]].mean(axis=0))
@@ -91,7 +91,7 @@ def test_brush_stroke_with_the_mouse_is_one_undo_step(qtbot, window):
     doc.undo_stack.redo()
     assert np.array_equal(doc.labels, stroked)
     # erasing the same area brings back the original labels there
-    doc.set_tool("brush_erase")
+    tools.set_tool("brush_erase")
     qtbot.mousePress(widget, QtCore.Qt.LeftButton, pos=start)
     qtbot.mouseRelease(widget, QtCore.Qt.LeftButton, pos=start)
     assert doc.undo_stack.undoText() == "brush erase"
@@ -118,10 +118,11 @@ def test_long_random_edit_sequence_through_the_undo_stack(window):
                 a, b = rng.choice(doc.mesh.n_vertices, 2, replace=False)
                 doc.add_path(int(a), int(b))
             elif op == 4:
-                doc.begin_stroke()
+                tools = window.tools
+                tools.begin_stroke()
                 for v in rng.choice(doc.mesh.n_vertices, 3):
-                    doc.stroke_dab(doc.brush_edges(int(v)), bool(rng.integers(2)))
-                doc.end_stroke(erase=False)
+                    tools.stroke_dab(tools.brush_edges(int(v)), bool(rng.integers(2)))
+                tools.end_stroke(erase=False)
             else:
                 doc.accept_prediction()
             if stack.index() != before:

@@ -141,7 +141,7 @@ def test_stop_drops_queued_jobs(worker, tmp_path):
     collect(worker.submit(jobs.slow_steps, "x", 100, 0.02))
     queued = collect(worker.submit(jobs.touch, str(marker)))
     worker.wait(200)  # both sent
-    child = worker._child.proc
+    child = worker.process
     worker.stop()
     end = time.monotonic() + 20
     while child.poll() is None and time.monotonic() < end:
