@@ -45,6 +45,8 @@ def register(sub) -> None:
     p.add_argument("--group", help="OBJ group to take from every file (e.g. body)")
     p.add_argument("--init", help="model folder whose weights training starts from (fine-tuning): its features and "
                                   "network are kept, so --arch, --hidden, --layers and --dual cannot be given")
+    p.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto",
+                   help="where to train: auto (default: the GPU when torch sees one, else the CPU), cpu or cuda")
     p.add_argument("--out", required=True, help="model folder to write (replaced atomically if it exists)")
     p.set_defaults(func=run)
 
@@ -124,7 +126,7 @@ def run(args) -> int:
         from core.learn.checkpoint import save_model
         from core.learn.training import train
 
-        result = train(train_set, val_set, config, progress=bar, initial=initial)
+        result = train(train_set, val_set, config, progress=bar, initial=initial, device=args.device)
     metadata = {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                 "training_seconds": round(result.seconds, 3)}
     save_model(args.out, result.model, metadata)
@@ -135,4 +137,7 @@ def run(args) -> int:
           f"mesh(es) in {result.seconds:.1f} s: "
           f"{len(result.history)} epoch(s), stopped by {result.stop_reason}; best epoch {result.best_epoch}"
           f"{': ' + summary if summary else ''}; saved to {args.out}")
+    if result.stop_reason == "time_budget":
+        print(f"stopped at its time budget of {config.max_seconds:g} s (--max-seconds); to train on from here: "
+              f"graphseam train {' '.join(args.data)} --init {args.out} --out NEW_MODEL [--max-seconds S]")
     return 0

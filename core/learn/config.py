@@ -143,24 +143,3 @@ class TrainConfig(_JsonMixin):
             raise ConfigError(f"unknown lr_schedule {self.lr_schedule!r}; choose one of {', '.join(LR_SCHEDULES)}")
         if self.select_by not in SELECT_BY:
             raise ConfigError(f"unknown select_by {self.select_by!r}; choose one of {', '.join(SELECT_BY)}")
-
-
-def paper_default(arch: str) -> TrainConfig:
-    """The paper's setting for ``arch``: 3 layers x 64, seam weight 100, Adam lr 5e-4, patience 50, and the
-    paper's features (normalized position, normal, Gaussian curvature)."""
-    return TrainConfig(model=ModelConfig(arch=arch))
-
-
-def fast_default() -> TrainConfig:
-    """The quick-retrain recipe behind ``--arch fast``, chosen by ``bench/bench_fast_default.py`` (evidence in
-    ``bench/results/fast_default_candidates.md``, ``bench/results/fast_default_sage32.md`` and ``docs/learning.md``):
-    GraphSAGE-mean 3 x 32 (the cheapest aggregation per epoch in ``bench/results/models.md``; at the same 240
-    CPU-second budget the 32-wide network ran 26 epochs to the 64-wide one's 11 and reached F1 77 % vs 60 %, and it
-    predicts a 10k-face mesh in 47 ms cold), the paper's vertex features plus the dihedral angle and the edge length
-    ratio, lr 1e-2 and seam weight 10 (the paper's 5e-4 / 100 needs many more epochs than a 2-minute budget
-    allows), one mesh per step, and a 120 s wall-clock budget."""
-    return TrainConfig(
-        features=FeatureConfig(vertex=("position", "normal", "gaussian_curvature"),
-                               edge=("dihedral", "length_ratio")),
-        model=ModelConfig(arch="fast", hidden=32, layers=3),
-        lr=1e-2, seam_weight=10.0, patience=50, max_epochs=1000, max_seconds=120.0, batch_meshes=1)

@@ -76,6 +76,32 @@ class _Graph:
     seams: np.ndarray         # (E,) bool edge labels
 
 
+DEVICES = ("auto", "cpu", "cuda")
+
+
+def resolve_device(name: str = "auto") -> torch.device:
+    """``"auto"``: the GPU when torch sees one, else the CPU; ``"cuda"`` without a GPU is a clear error."""
+    if name not in DEVICES:
+        raise GraphSeamError(f"unknown device {name!r}; choose one of {', '.join(DEVICES)}")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise GraphSeamError("device cuda: torch sees no CUDA GPU here (use --device auto or cpu)")
+    return torch.device("cuda" if name != "cpu" and torch.cuda.is_available() else "cpu")
+
+
+def _to(graphs: list[_Graph], device: torch.device) -> list[_Graph]:
+    if device.type == "cpu":
+        return graphs
+    return [replace(g, x=g.x.to(device), edge_index=g.edge_index.to(device), y=g.y.to(device)) for g in graphs]
+
+
+def _time_left(config: TrainConfig, epochs_done: int, seconds: float) -> float:
+    """Seconds until the run ends at the latest: its budget, or its remaining epochs at the mean epoch time."""
+    left = (config.max_epochs - epochs_done) * seconds / max(epochs_done, 1)
+    if config.max_seconds is not None:
+        left = min(left, max(config.max_seconds - seconds, 0.0))
+    return left
+
+
 def seed_everything(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed % (2 ** 32))
@@ -132,7 +158,7 @@ def evaluate_graphs(network, graphs: list[_Graph], weight: torch.Tensor, thresho
                 ls, ws = _weighted_loss_sums(logits, g.y, weight)
                 loss_sum += float(ls)
                 weight_sum += ws
-                prob = torch.softmax(logits, dim=1)[:, 1].numpy()
+                prob = torch.softmax(logits, dim=1)[:, 1].cpu().numpy()
                 counts.append(confusion(g.seams, edge_values(g.dual, prob) >= threshold))
     finally:
         network.train(was_training)
@@ -167,11 +193,13 @@ def check_initial(initial: SeamModel, config: TrainConfig) -> None:
 
 
 def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: ProgressCallback | None = None,
-          cancel: CancelToken | None = None, initial: SeamModel | None = None) -> TrainResult:
+          cancel: CancelToken | None = None, initial: SeamModel | None = None, device: str = "cpu") -> TrainResult:
     """Train a seam model on ``train_set``, selecting by ``val_set`` (both sequences of ``(Mesh, (E,) bool)``).
 
     Progress: one event per epoch, ``stage="train"``, ``done=epoch+1``, ``total=max_epochs``, metrics ``loss``,
-    ``val_loss``, ``val_f1``, ``val_tpr``, ``val_fpr``. See the module docstring for selection and cancelling.
+    ``val_loss``, ``val_f1``, ``val_tpr``, ``val_fpr`` and ``left_s`` (seconds until the run ends at the latest).
+    ``device``: ``"cpu"``, ``"cuda"`` or ``"auto"`` (:func:`resolve_device`); the returned model is on the CPU
+    either way. See the module docstring for selection and cancelling.
     """
     start = time.perf_counter()
     if len(train_set) == 0:
@@ -179,8 +207,9 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
     if initial is not None:
         check_initial(initial, config)
     seed_everything(config.seed)
-    train_graphs = _prepare(train_set, config, "training set", seed_base=config.seed * 100_003 + 1)
-    val_graphs = _prepare(val_set, config, "validation set", seed_base=None)
+    where = resolve_device(device)
+    train_graphs = _to(_prepare(train_set, config, "training set", seed_base=config.seed * 100_003 + 1), where)
+    val_graphs = _to(_prepare(val_set, config, "validation set", seed_base=None), where)
     if not any(bool(g.seams.any()) for g in train_graphs):
         raise GraphSeamError("the training meshes have no seam edges at all; nothing to learn")
 
@@ -188,10 +217,10 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
     model = build_model(config.features, config.model)
     if initial is not None:
         model.network.load_state_dict(copy.deepcopy(initial.network.state_dict()))
-    network = model.network
+    network = model.network.to(where)
     network.train()
     optimizer = torch.optim.Adam(network.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-    weight = torch.tensor([1.0, config.seam_weight], dtype=torch.float32)
+    weight = torch.tensor([1.0, config.seam_weight], dtype=torch.float32, device=where)
     order_rng = np.random.default_rng(config.seed)
 
     result = TrainResult(model=model)
@@ -223,7 +252,8 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
         else:
             since_best += 1
         report(progress, "train", epoch + 1, config.max_epochs,
-               **{k: entry[k] for k in ("loss", "val_loss", "val_f1", "val_tpr", "val_fpr") if k in entry})
+               **{k: entry[k] for k in ("loss", "val_loss", "val_f1", "val_tpr", "val_fpr") if k in entry},
+               left_s=round(_time_left(config, epoch + 1, entry["seconds"])))
         if since_best >= config.patience:
             stop_reason = "early_stopping"
             break
@@ -232,7 +262,7 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
             break
 
     network.load_state_dict(best_state)
-    network.eval()
+    network.to("cpu").eval()
     result.cancelled = stop_reason == "cancelled"
     result.stop_reason = stop_reason
     result.seconds = time.perf_counter() - start
@@ -287,4 +317,4 @@ def predicted_seams(mesh, model: SeamModel, threshold: float = 0.5) -> np.ndarra
     return predict(mesh, model) >= threshold
 
 
-__all__ = ["TrainResult", "check_initial", "evaluate_graphs", "node_probabilities", "predicted_seams", "seed_everything", "train"]
+__all__ = ["DEVICES", "TrainResult", "check_initial", "resolve_device", "evaluate_graphs", "node_probabilities", "predicted_seams", "seed_everything", "train"]

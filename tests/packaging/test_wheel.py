@@ -1,5 +1,6 @@
 """A non-editable install ships the bundled model: build the wheel, install it in a fresh venv, find the model."""
 
+import shutil
 import subprocess
 import sys
 import venv
@@ -13,9 +14,15 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.mark.slow
 def test_the_wheel_carries_the_bundled_model_and_an_install_finds_it(tmp_path):
+    # Build from a copy of what the wheel is made of, so that setuptools' build/ folder never lands in the checkout.
+    source = tmp_path / "source"
+    for name in ("core", "graphseam_gui", "resources"):
+        shutil.copytree(ROOT / name, source / name, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("main.py", "pyproject.toml", "README.md"):
+        shutil.copy2(ROOT / name, source / name)
     wheels = tmp_path / "wheels"
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
-                    str(wheels), str(ROOT)], check=True, capture_output=True, cwd=tmp_path)
+                    str(wheels), str(source)], check=True, capture_output=True, cwd=tmp_path)
     wheel = next(wheels.glob("graphseam-*.whl"))
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {"resources/models/default/model.json", "resources/models/default/weights.pt"} <= names

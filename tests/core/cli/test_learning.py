@@ -123,6 +123,21 @@ def test_flags_build_the_train_config():
     assert (c.lr_schedule, c.select_by) == ("cosine", "val_f1")
 
 
+def test_a_run_stopped_by_its_budget_says_so_and_how_to_go_on(data, tmp_path, capsys):
+    out = tmp_path / "m"
+    assert main(["train", str(data), "--epochs", "50", "--max-seconds", "0.001", "--device", "cpu",
+                 "--out", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert "stopped by time_budget" in said and f"--init {out}" in said and "--max-seconds" in said
+
+
+def test_train_help_shows_the_default_budget_and_the_recipes(capsys):
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "fast: 120 s" in text and "--recipe" in text and "tuned-deep" in text
+
+
 def test_train_init_fine_tunes_from_a_model_and_keeps_its_network(data, model_dir, tmp_path, capsys):
     out = tmp_path / "ft"
     assert main(["train", str(data), "--init", str(model_dir), "--epochs", "1", "--lr", "0.001",

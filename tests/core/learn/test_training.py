@@ -45,7 +45,32 @@ def test_progress_events_report_every_epoch(trained):
     result, events = trained
     assert [e.done for e in events] == list(range(1, len(result.history) + 1))
     assert all(e.stage == "train" and e.total == 40 for e in events)
-    assert set(events[0].metrics) == {"loss", "val_loss", "val_f1", "val_tpr", "val_fpr"}
+    assert set(events[0].metrics) == {"loss", "val_loss", "val_f1", "val_tpr", "val_fpr", "left_s"}
+    assert all(e.metrics["left_s"] >= 0 for e in events)
+
+
+def test_time_left_is_the_budget_or_the_remaining_epochs_whichever_ends_first():
+    from dataclasses import replace
+
+    from core.learn.training import _time_left
+
+    config = replace(quick(), max_epochs=10, max_seconds=None)
+    assert _time_left(config, 2, 4.0) == pytest.approx(16.0)  # 8 epochs at 2 s
+    assert _time_left(replace(config, max_seconds=5.0), 2, 4.0) == pytest.approx(1.0)
+    assert _time_left(replace(config, max_seconds=3.0), 2, 4.0) == 0.0
+
+
+def test_devices_resolve_to_the_cpu_here_and_cuda_without_a_gpu_is_a_clear_error():
+    from core.errors import GraphSeamError
+    from core.learn.training import resolve_device
+
+    assert resolve_device("cpu").type == "cpu"
+    assert resolve_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(GraphSeamError, match="no CUDA GPU"):
+            resolve_device("cuda")
+    with pytest.raises(GraphSeamError, match="unknown device"):
+        resolve_device("tpu")
 
 
 def test_best_epoch_is_the_lowest_validation_loss_and_its_weights_are_kept(cubes, trained):
