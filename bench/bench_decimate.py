@@ -1,6 +1,6 @@
 """Seam-preserving decimation on the real meshes and the demo, beside seam-blind peers.
 
-``python bench/bench_decimate.py [--runs 5]`` prints a markdown table and writes bench/results/decimate.md.
+``python -m bench.bench_decimate [--runs 5] [--mh10000 bench/data/mh10000]`` prints a markdown table and writes bench/results/decimate.md.
 Timings are medians of ``--runs`` runs after one warm-up, all methods measured in the same run; the ratio column
 is GraphSeam's time over fast_simplification's. The peers (fast_simplification, igl.decimate) know nothing of UVs,
 so their outputs carry no seams; they are here for speed only. GraphSeam's seam figures are checked with
@@ -11,26 +11,19 @@ and endpoints kept with their degree, shells unchanged).
 from __future__ import annotations
 
 import argparse
-import os
-import platform
-import statistics
+import json
 import sys
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from bench.common import DATA, machine_line, median_s, write_table
+from core.data.decimate import decimate, seam_preservation_problems
+from core.data.demo import demo_character
+from core.io import load_mesh
+from core.mesh import shell_labels
 
-from core.data.decimate import decimate, seam_preservation_problems  # noqa: E402
-from core.data.demo import demo_character  # noqa: E402
-from core.io import load_mesh  # noqa: E402
-from core.mesh import shell_labels  # noqa: E402
-from tables import write_table  # noqa: E402
-
-DATA = ROOT.parent / "shared" / "data"
 CASES = [  # (label, loader, target faces)
     ("MakeHuman base (body)", lambda: load_mesh(DATA / "makehuman/base/base.obj", group="body"), 10000),
     ("female_generic proxy", lambda: load_mesh(DATA / "makehuman/proxymeshes/female_generic.obj"), 10000),
@@ -38,16 +31,6 @@ CASES = [  # (label, loader, target faces)
     ("female1605 proxy (open)", lambda: load_mesh(DATA / "makehuman/proxymeshes/female1605.obj"), 1500),
     ("demo character 0 (biped)", lambda: demo_character(0), 3000),
 ]
-
-
-def median_s(fn, runs: int):
-    out = fn()
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), out
 
 
 def uv_flips(mesh) -> int:
@@ -69,8 +52,6 @@ def sliver_share(vertices: np.ndarray, faces: np.ndarray, degrees: float = 10.0)
 
 def mh10000_summary(folder: Path, note: str = "") -> list[str]:
     """Lines describing a finished MH10000 build from its manifest (times as recorded while building)."""
-    import json
-
     manifest = json.loads((folder / "manifest.json").read_text())
     bodies = manifest["bodies"]
     sec = {k: np.array([b["seconds"][k] for b in bodies]) for k in ("family", "decimate", "total")}
@@ -93,12 +74,12 @@ def mh10000_summary(folder: Path, note: str = "") -> list[str]:
     ]
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser()
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--mh10000", help="a built MH10000 folder: add its per-body build times to the table")
     parser.add_argument("--mh10000-note", default="", help="how that build was run (machine load, priority)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     warnings.simplefilter("ignore")
     import fast_simplification
     import igl
@@ -124,13 +105,10 @@ def main() -> int:
                      100 * sliver_share(mesh.vertices, mesh.faces), 100 * sliver_share(out.vertices, out.faces),
                      100 * sliver_share(fs_out[0].astype(np.float64), fs_out[1])))
         print(rows[-1], file=sys.stderr)
-    load = os.getloadavg()
     lines = [
         f"# Seam-preserving decimation (median of {args.runs} runs after a warm-up)",
         "",
-        f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; load average "
-        f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} (1/5/15 min) at the end. The cores were shared with other "
-        "engineers' jobs while measuring, so absolute timings are pessimistic; the ratio is measured side by side.",
+        f"Machine: {machine_line()}. Absolute timings depend on the load; the ratio is measured side by side.",
         "",
         "Faces are triangles (quads of the source split by the OBJ reader). Seams kept = "
         "`seam_preservation_problems` found nothing. Tessellations = distinct outputs over seeds 0, 1, 2. "

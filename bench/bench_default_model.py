@@ -7,7 +7,10 @@ chose on the validation creatures, against the creatures' labels (micro TPR / FP
 shells through ``quality="final"``, labels' own figures beside them), and the cold inference time on a demo
 creature. Usage::
 
-    nice -n 10 python bench/bench_default_model.py [--recipes bundled-2026-12,tuned-32x3]
+    nice -n 10 python -m bench.bench_default_model [--recipes bundled-2026-12,tuned-32x3]
+
+Every candidate is a variation of a named recipe of ``core.learn.recipes``; ``tuned-32x6`` is ``recipes.bundled()``,
+what scripts/default_model_config.json trains. Post-processing goes through ``core.pipeline``.
 """
 
 from __future__ import annotations
@@ -15,46 +18,47 @@ from __future__ import annotations
 import argparse
 import copy
 import json
-import sys
 import time
+from dataclasses import replace
 
 import torch
 
-from learning_common import inference_ms
-from tables import ROOT, machine_line, write_table
+from bench.common import machine_line, write_table
+from bench.learning_common import inference_ms
+from core.learn import recipes
+from core.learn.metrics import confusion, rates, summed
+from core.learn.predict import predict
+from core.pipeline import seams_from_probabilities
+from core.seams import tuning as pp_tuning
+from core.seams.postprocess import PostprocessParams
+from scripts.train_default_model import DEFAULT_CONFIG, train_default
 
-sys.path.insert(0, str(ROOT / "scripts"))
-from train_default_model import DEFAULT_CONFIG, train_default  # noqa: E402
-
-from core import pp_tuning  # noqa: E402
-from core.learn.config import FeatureConfig, TrainConfig  # noqa: E402
-from core.learn.metrics import confusion, rates, summed  # noqa: E402
-from core.seams.postprocess import PostprocessParams, postprocess  # noqa: E402
-from core.learn.predict import predict  # noqa: E402
-
+DEMO_SPLIT = {"seed": 0, "train": 24, "val": 3, "test": 3}
+_FAST = recipes.fast()
 BUNDLED_2026_12 = {
-    "demo": {"seed": 0, "train": 24, "val": 3, "test": 3},
-    "train": TrainConfig(features=FeatureConfig(vertex=("position", "normal", "gaussian_curvature"),
-                                                edge=("dihedral", "length_ratio")),
-                         model={"arch": "sage-mean", "hidden": 32, "layers": 3}, max_epochs=60, patience=20,
-                         lr=5e-3, seam_weight=10.0).to_dict(),
+    "demo": dict(DEMO_SPLIT),
+    "train": replace(_FAST, model=replace(_FAST.model, arch="sage-mean"), lr=5e-3, max_epochs=60, patience=20,
+                     max_seconds=None).to_dict(),
 }
-"""The recipe of the bundled model up to this change (its model.json holds the same)."""
+"""The recipe of the bundled model before the tuned one (its model.json holds the same): the fast recipe's
+features and 3 x 32 network as GraphSAGE-mean, lr 5e-3, 60 epochs with patience 20."""
 
 
 def tuned_recipe(hidden: int = 32, layers: int = 3, epochs: int = 80) -> dict:
-    """The MH10000 tuned recipe (bench/exp_common.tuned_config: Fourier positions, edge direction, cosine schedule
+    """The MH10000 tuned recipe (``core.learn.recipes.tuned``: Fourier positions, edge direction, cosine schedule
     over a fixed number of epochs, kept epoch by validation F1, seam weight 2, dropout 0.2) at the app's width, on
-    the bundled model's demo split, with the post-processing settings tuned on the validation creatures."""
-    config = TrainConfig(features=FeatureConfig(vertex=("position_fourier", "normal", "gaussian_curvature"),
-                                                edge=("dihedral", "length_ratio", "direction")),
-                         model={"arch": "sage-mean", "hidden": hidden, "layers": layers, "dropout": 0.2},
-                         max_epochs=epochs, patience=epochs, lr=5e-3, seam_weight=2.0, lr_schedule="cosine",
-                         select_by="val_f1")
-    return {"demo": dict(BUNDLED_2026_12["demo"]), "train": config.to_dict(), "tune": True}
+    the bundled model's demo split, with the post-processing settings tuned on the validation creatures. At 6 x 32
+    over 80 epochs it is ``recipes.bundled()``."""
+    config = replace(recipes.tuned(layers=layers, hidden=hidden), max_epochs=epochs, patience=epochs)
+    return {"demo": dict(DEMO_SPLIT), "train": config.to_dict(), "tune": True}
 
 
 RECIPES = {"bundled-2026-12": BUNDLED_2026_12, "tuned-32x3": tuned_recipe(32, 3), "tuned-32x6": tuned_recipe(32, 6)}
+
+
+def post_processed(pairs, probs, params: PostprocessParams) -> list:
+    """The pipeline's seams from each mesh's probabilities with ``params``."""
+    return [seams_from_probabilities(m, p, params)["ends"] for (m, _), p in zip(pairs, probs)]
 
 
 def seam_figures(pairs, seams_list) -> dict:
@@ -73,11 +77,11 @@ def measure(name: str, recipe: dict, log=print) -> dict:
            "test_meshes": meta["test_meshes"],
            "epochs": model.metadata["epochs_run"], "best_epoch": model.metadata["best_epoch"],
            "raw": seam_figures(test, [p >= 0.5 for p in probs]),
-           "defaults": seam_figures(test, [postprocess(m, p, PostprocessParams()) for (m, _), p in zip(test, probs)]),
+           "defaults": seam_figures(test, post_processed(test, probs, PostprocessParams())),
            "tuned_key": None if carried is None else pp_tuning.grid_key(carried),
            "labels": pp_tuning.labelled_figures(test)}
     if carried is not None:
-        out["tuned"] = seam_figures(test, [postprocess(m, p, carried) for (m, _), p in zip(test, probs)])
+        out["tuned"] = seam_figures(test, post_processed(test, probs, carried))
     out["predict_ms"] = inference_ms(model, test[0][0])[0]
     return out
 
@@ -91,11 +95,11 @@ def row(r: dict, which: str) -> list:
             f["min_shell"]]
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--recipes", help=f"comma-separated (default: all of {', '.join(RECIPES)})")
     ap.add_argument("--out", default="default_model")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(2)  # what scripts/train_default_model.py uses
     t0 = time.perf_counter()
     results = [measure(n, RECIPES[n]) for n in (args.recipes.split(",") if args.recipes else RECIPES)]
@@ -122,10 +126,7 @@ def main() -> None:
               f"{r['predict_ms']:.0f} |" for r in results]
     lines += ["", f"The bundled model's recipe (scripts/default_model_config.json) is: **{chosen}**.", "",
               f"Whole run: {time.perf_counter() - t0:.0f} s.", ""]
-    write_table(args.out, "\n".join(lines))
-    from core.io.atomic import atomic_write_json
-    atomic_write_json(ROOT / "bench" / "results" / f"{args.out}.json",
-                      {"results": results, "machine": machine_line()})
+    write_table(args.out, "\n".join(lines), {"results": results, "machine": machine_line()})
 
 
 if __name__ == "__main__":

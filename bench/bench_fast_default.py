@@ -7,21 +7,25 @@ Each candidate recipe trains on the same 20 generated bodies with the same budge
 machine is shared, so wall time measures the other jobs more than ours; see learning_common.train_with_cpu_budget),
 selects its epoch on 2 validation bodies and is scored on 4 test bodies never seen. Usage::
 
-    python bench/bench_fast_default.py [--budget 120] [--candidates NAME,...]
-    python bench/bench_fast_default.py --curve 60,120,240 --out fast_default
+    python -m bench.bench_fast_default [--budget 120] [--candidates NAME,...] [--out fast_default_candidates]
+    python -m bench.bench_fast_default --curve 60,120,240 [--out fast_default_curve]
+
+The candidates are variations of the fast recipe; ``fast (chosen)`` is ``core.learn.recipes.recipe("fast")``, what
+``--arch fast`` trains. (``bench/results/archive/fast_default.md`` is the curve of an earlier, 64-wide recipe.)
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 
 import torch
 
-from learning_common import (body_split, evaluate, inference_ms, machine_note, pct, ten_k_face_mesh,
-                             train_with_cpu_budget, write_table)
-
-from core.learn.config import FeatureConfig, ModelConfig, TrainConfig, fast_default
+from bench.common import machine_note, pct, write_table
+from bench.learning_common import body_split, evaluate, inference_ms, ten_k_face_mesh, train_with_cpu_budget
+from core.learn import recipes
+from core.learn.config import FeatureConfig, ModelConfig, TrainConfig
 
 PAPER_FEATURES = FeatureConfig()
 RICH = FeatureConfig(vertex=("position", "normal", "gaussian_curvature"), edge=("dihedral", "length_ratio"))
@@ -52,19 +56,20 @@ CANDIDATES = {
     "sage32-rich-direction-valf1": TrainConfig(features=RICH_DIRECTION, model=ModelConfig(arch="sage-mean",
                                                                                           hidden=32),
                                                lr=1e-2, seam_weight=10.0, select_by="val_f1"),
-    "fast (chosen)": fast_default(),
+    "fast (chosen)": recipes.recipe("fast"),
 }
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budget", type=float, default=120.0, help="training CPU-seconds per candidate")
     ap.add_argument("--candidates", help="comma-separated names (default: all)")
     ap.add_argument("--train", type=int, default=20)
-    ap.add_argument("--out", default="fast_default")
+    ap.add_argument("--out", help="results file name (default: fast_default_candidates, or fast_default_curve "
+                                    "with --curve)")
     ap.add_argument("--curve", help="comma-separated training budgets in seconds for the chosen recipe, e.g. "
                                     "30,60,120,240: one full training run per budget, scored on the test bodies")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(2)
     names = args.candidates.split(",") if args.candidates else list(CANDIDATES)
     if args.curve:
@@ -73,9 +78,7 @@ def main() -> None:
     mesh_10k = ten_k_face_mesh()
     rows, curves = [], {}
     for name in names:
-        config = CANDIDATES[name]
-        from dataclasses import replace
-        config = replace(config, max_seconds=None, max_epochs=10_000)
+        config = replace(CANDIDATES[name], max_seconds=None, max_epochs=10_000)
         result, cpu, wall = train_with_cpu_budget(train_set, val_set, config, args.budget)
         q = evaluate(result.model, test_set)
         cold, warm = inference_ms(result.model, mesh_10k)
@@ -119,18 +122,17 @@ def main() -> None:
         lines.append(f"**{name}**: " + "; ".join(f"{s:.0f} s: TPR {pct(tpr)} / FPR {pct(fpr)} / F1 {pct(f1)}"
                                                 for s, tpr, fpr, f1 in pts))
         lines.append("")
-    write_table(args.out, "\n".join(lines) + "\n")
+    write_table(args.out or ("fast_default_curve" if args.curve else "fast_default_candidates"),
+                "\n".join(lines) + "\n")
 
 
 def curve_lines(args, train_set, val_set, test_set, mesh_10k) -> list[str]:
-    """One full run of ``fast_default()`` per budget: the quality a user gets for a given training time."""
-    from dataclasses import replace
-
-    chosen = fast_default()
+    """One full run of the fast recipe per budget: the quality a user gets for a given training time."""
+    chosen = recipes.recipe("fast")
     feats = "+".join(chosen.features.vertex + chosen.features.edge)
     lines = [f"# Fast default: quality versus training cost ({len(train_set)} training bodies)", "",
              f"Machine: {machine_note()}", "",
-             f"Recipe (`core.learn.config.fast_default()`): {chosen.model.arch} -> {chosen.model.hidden}x"
+             f"Recipe (`core.learn.recipes.recipe('fast')`): {chosen.model.arch} -> {chosen.model.hidden}x"
              f"{chosen.model.layers}, features {feats}, lr {chosen.lr:g}, seam weight {chosen.seam_weight:g}, "
              f"{chosen.batch_meshes} mesh(es) per step. Each row is a separate seeded training run stopped at the "
              "first epoch end past its budget of process CPU seconds (the shared machine makes wall time "

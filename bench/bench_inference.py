@@ -7,25 +7,26 @@ threads spin while descheduled and inflate CPU time), and wall time with two thr
 machine saw). Cold = features and dual graph built in the call, warm = cached (``core.learn.predict`` caches them per
 mesh object).
 
-    python bench/bench_inference.py
+    python -m bench.bench_inference
 """
 
 from __future__ import annotations
 
-import statistics
-import time
+import argparse
 
 import torch
 
-from learning_common import machine_note, ten_k_face_mesh, write_table
-
-from core.learn.config import FeatureConfig, ModelConfig, fast_default
+from bench.common import machine_note, median_s, write_table
+from bench.learning_common import ten_k_face_mesh
+from core.learn import recipes
+from core.learn.config import FeatureConfig, ModelConfig
 from core.learn.models import build_model
 from core.learn.predict import _GRAPH_CACHE, predict
 
+FAST = recipes.recipe("fast")
 SHAPES = {
-    "fast_default()": (fast_default().features, fast_default().model),
-    "sage-mean 32x3, Fourier features": (fast_default().features, ModelConfig(arch="sage-mean", hidden=32)),
+    "recipe 'fast'": (FAST.features, FAST.model),
+    "sage-mean 32x3, the fast recipe's features": (FAST.features, ModelConfig(arch="sage-mean", hidden=32)),
     "sage-mean 64x3, paper features": (FeatureConfig(), ModelConfig(arch="sage-mean")),
     "gcn 64x3, paper features": (FeatureConfig(), ModelConfig(arch="gcn")),
     "gin 64x3, paper features": (FeatureConfig(), ModelConfig(arch="gin")),
@@ -33,17 +34,14 @@ SHAPES = {
 
 
 def timed(fn, runs=5):
-    fn()
-    wall, cpu = [], []
-    for _ in range(runs):
-        w, c = time.perf_counter(), time.process_time()
-        fn()
-        wall.append(time.perf_counter() - w)
-        cpu.append(time.process_time() - c)
-    return 1000 * statistics.median(wall), 1000 * statistics.median(cpu)
+    """``(median wall ms, median CPU ms)`` of ``fn()`` over ``runs`` calls after a warm-up."""
+    cpu: dict = {}
+    wall, _ = median_s(fn, runs, cpu=cpu, name="fn")
+    return 1000 * wall, 1000 * cpu["fn"]
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
     mesh = ten_k_face_mesh()
     rows = []
     for name, (features, config) in SHAPES.items():

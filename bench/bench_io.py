@@ -1,4 +1,4 @@
-"""Mesh loading and writing speed on the real artist meshes: ``python bench/bench_io.py [--runs N]``.
+"""Mesh loading and writing speed on the real artist meshes: ``python -m bench.bench_io [--runs N]``.
 
 Prints a markdown table and writes it to bench/results/io.md. Timings are medians of N runs after one warm-up.
 """
@@ -11,17 +11,12 @@ import tempfile
 import warnings
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from core.io import load_mesh  # noqa: E402
-from core.io.gltf import write_gltf  # noqa: E402
-from core.io.obj import write_obj  # noqa: E402
-from core.io.ply import write_ply  # noqa: E402
-from core.seams.labels import load_seam_labels, save_seam_labels  # noqa: E402
-from tables import machine_line, median_seconds, write_table  # noqa: E402
-
-DATA = ROOT.parent / "shared" / "data"
+from bench.common import DATA, machine_line, median_s, write_table
+from core.io import load_mesh
+from core.io.gltf import write_gltf
+from core.io.obj import write_obj
+from core.io.ply import write_ply
+from core.seams.labels import load_seam_labels, save_seam_labels
 CASES = [
     ("makehuman/base/base.obj", "body"),
     ("godot_demo_projects/originals/dutch_ship_medium_1k.gltf", None),
@@ -31,10 +26,15 @@ CASES = [
 ]
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser()
+def med_s(fn, runs: int) -> float:
+    """Median wall seconds of ``fn()`` (``bench.common.median_s``)."""
+    return median_s(fn, runs)[0]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     warnings.simplefilter("ignore")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -45,19 +45,19 @@ def main() -> int:
                 print(f"skipping {rel}: ../shared/data absent", file=sys.stderr)
                 continue
             mesh = load_mesh(path, group=group)
-            load = 1000 * median_seconds(lambda: load_mesh(path, group=group), args.runs)
+            load = 1000 * med_s(lambda: load_mesh(path, group=group), args.runs)
             glb = tmp / "m.glb"
             ply = tmp / "m.ply"
             obj = tmp / "m.obj"
             side = tmp / "m.seams.json"
-            w_glb = 1000 * median_seconds(lambda: write_gltf(glb, mesh), args.runs)
-            r_glb = 1000 * median_seconds(lambda: load_mesh(glb), args.runs)
-            w_ply = 1000 * median_seconds(lambda: write_ply(ply, mesh), args.runs)
-            r_ply = 1000 * median_seconds(lambda: load_mesh(ply), args.runs)
-            w_obj = 1000 * median_seconds(lambda: write_obj(obj, mesh), args.runs)
+            w_glb = 1000 * med_s(lambda: write_gltf(glb, mesh), args.runs)
+            r_glb = 1000 * med_s(lambda: load_mesh(glb), args.runs)
+            w_ply = 1000 * med_s(lambda: write_ply(ply, mesh), args.runs)
+            r_ply = 1000 * med_s(lambda: load_mesh(ply), args.runs)
+            w_obj = 1000 * med_s(lambda: write_obj(obj, mesh), args.runs)
             seams = mesh.uv_seams
-            w_side = 1000 * median_seconds(lambda: save_seam_labels(side, mesh, seams), args.runs)
-            r_side = 1000 * median_seconds(lambda: load_seam_labels(mesh, side), args.runs)
+            w_side = 1000 * med_s(lambda: save_seam_labels(side, mesh, seams), args.runs)
+            r_side = 1000 * med_s(lambda: load_seam_labels(mesh, side), args.runs)
             same = all((load_mesh(p).uv_seams == seams).all() for p in (glb, ply, obj))
             rows.append((f"{Path(rel).name}" + (f" ({group})" if group else ""), mesh.n_faces, int(seams.sum()),
                          load, w_glb, r_glb, w_ply, r_ply, w_obj, w_side, r_side, same))

@@ -8,7 +8,7 @@ time (a fixed wall-clock budget per architecture instead of training to early st
 
 Usage::
 
-    python bench/bench_models.py [--budget 150] [--train 4] [--archs gcn,gat,...]
+    python -m bench.bench_models [--budget 150] [--train 4] [--archs gcn,gat,...]
 """
 
 from __future__ import annotations
@@ -20,26 +20,27 @@ from dataclasses import replace
 
 import torch
 
-from learning_common import body_split, evaluate, inference_ms, machine_note, pct, write_table
-
-from core.learn.config import ARCHITECTURES, paper_default
+from bench.common import machine_note, pct, write_table
+from bench.learning_common import body_split, evaluate, inference_ms
+from core.learn import recipes
+from core.learn.config import ARCHITECTURES
 from core.learn.training import train
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budget", type=float, default=150.0, help="training seconds per architecture")
     ap.add_argument("--train", type=int, default=4, help="training bodies")
     ap.add_argument("--test", type=int, default=2, help="held-out test bodies")
     ap.add_argument("--archs", help="comma-separated (default: all)")
     ap.add_argument("--out", default="models")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(2)
     archs = args.archs.split(",") if args.archs else list(ARCHITECTURES)
     train_set, val_set, test_set = body_split(args.train, 1, args.test)
     rows = []
     for arch in archs:
-        config = replace(paper_default(arch), max_seconds=args.budget, max_epochs=10_000)
+        config = replace(recipes.paper(arch), max_seconds=args.budget, max_epochs=10_000)
         t = time.perf_counter()
         result = train(train_set, val_set, config)
         wall = time.perf_counter() - t
@@ -67,7 +68,7 @@ def main() -> None:
                      f"{pct(q['tpr'])} | {pct(q['fpr'])} | {pct(q['accuracy'])} | {pct(q['precision'])} | "
                      f"{pct(q['f1'])} | {pct(q['roc_tpr'])} | {cold:.0f} | {warm:.0f} |")
     lines += ["", "`fast` is the `--arch fast` network with the paper's features and hyper-parameters here (its own "
-              "recipe, with other features and learning rate, is benchmarked in fast_default.md)."]
+              "recipe, with other features and learning rate, is benchmarked in fast_default_candidates.md and fast_default_sage32.md)."]
     write_table(args.out, "\n".join(lines) + "\n")
 
 

@@ -1,44 +1,37 @@
-"""Shared pieces of the paper-experiment scripts (bench/exp_*.py): MH10000 splits, training with a budget,
-seam-detection figures, UV figures before/after post-processing, markdown tables.
+"""Shared pieces of the paper-experiment scripts (bench/exp_*.py): MH10000 splits, the named training recipes with a
+budget, seam-detection figures, UV figures before/after post-processing.
 
-Everything here calls the project's own functions (core.data.datasets, core.learn.training, core.learn.predict, core.learn.metrics,
-core.seams.postprocess, core.uv.unwrap); nothing is re-implemented. Shapes: seams and probabilities are ``(E,)`` arrays over
-``mesh.edges``.
+Everything here calls the project's own functions (core.data.datasets, core.learn.recipes, core.learn.training,
+core.learn.predict for the network alone, core.learn.metrics, core.pipeline for the post-processing,
+core.seams.tuning's figures of an unwrap); nothing is re-implemented. Shapes: seams and probabilities are ``(E,)``
+arrays over ``mesh.edges``. Tables are written by ``bench.common.write_table``.
 """
 
 from __future__ import annotations
 
-import json
-import math
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from bench.common import BENCH, BENCH_DATA, DATA
+from core.learn import recipes
+from core.learn.checkpoint import load_model, save_model
+from core.learn.config import TrainConfig
+from core.learn.metrics import best_tpr_at_fpr, confusion, rates, roc_points, summed
+from core.learn.predict import predict
+from core.learn.training import train
+from core.pipeline import seams_from_probabilities
+from core.seams.postprocess import PostprocessParams
+from core.seams.tuning import FIGURE_OPTIONS, mean_figures, uv_figures  # noqa: F401  (the experiment scripts use them from here)
 
-import torch  # noqa: E402
-
-from core.learn.checkpoint import load_model, save_model  # noqa: E402
-from core.learn.config import FeatureConfig, ModelConfig, TrainConfig, fast_default, paper_default  # noqa: E402
-from core.learn.metrics import best_tpr_at_fpr, confusion, rates, roc_points, summed  # noqa: E402
-from core.seams.postprocess import PostprocessParams, postprocess_stages  # noqa: E402
-from core.seams.tuning import FIGURE_OPTIONS, mean_figures, uv_figures  # noqa: E402,F401  (the experiment scripts use them from here)
-from core.learn.predict import predict  # noqa: E402
-from core.learn.training import train  # noqa: E402
-
-from tables import RESULTS, machine_line, write_table  # noqa: E402
-BENCH_DATA = ROOT / "bench" / "data"
 MH10000_DIR = BENCH_DATA / "mh10000"
 MODELS_DIR = BENCH_DATA / "exp_models"
-KEPT_MODELS_DIR = ROOT / "bench" / "models"
+KEPT_MODELS_DIR = BENCH / "models"
 """The few experiment models committed with the repository (each a couple of hundred KB) so that the tables built on
 them can be re-evaluated without training again; ``model_folder`` looks here after ``MODELS_DIR``."""
-SHARED_DATA = ROOT.parent / "shared" / "data"
+SHARED_DATA = DATA
 
 # The paper's best seam detection (GraphSAGE-LSTM on CG10000, Table 1), as fractions.
 PAPER_BEST = {"fpr": 0.0004, "tpr": 0.9856, "accuracy": 0.9990}
@@ -46,10 +39,6 @@ PAPER_BEST = {"fpr": 0.0004, "tpr": 0.9856, "accuracy": 0.9990}
 # UV options used for every distortion figure in these experiments (core.seams.tuning's): SLIM-refined, not packed
 # (the figures are per-shell scaled, so packing does not change them).
 UV_OPTIONS = FIGURE_OPTIONS
-
-
-def machine_note() -> str:
-    return f"{machine_line()}; torch {torch.__version__} with {torch.get_num_threads()} threads."
 
 
 def pairs(meshes) -> list:
@@ -64,56 +53,17 @@ def load_mh10000(dataset_dir: str | Path = MH10000_DIR) -> dict[str, list]:
     return {s: pairs(load_split(dataset_dir, s)) for s in ("train", "val", "test")}
 
 
-def tuned_config(seam_weight: float = 2.0, dropout: float = 0.2, layers: int = 3) -> TrainConfig:
-    """The long-run recipe (``--archs tuned``, docs/experiments.md): GraphSAGE-mean 3 x 64 on the fast default's
-    features plus the edge direction, Adam lr 5e-3 falling along a half cosine over the budget, dropout 0.2 before
-    each convolution, seam weight 2, the kept epoch chosen by validation F1 (patience off: the schedule and the
-    budget end the run). Seam weight and dropout were chosen among three 93-body runs by validation F1
-    (bench/results/exp_table1_tuned.md)."""
-    return TrainConfig(
-        features=FeatureConfig(vertex=("position_fourier", "normal", "gaussian_curvature"),
-                               edge=("dihedral", "length_ratio", "direction")),
-        model=ModelConfig(arch="sage-mean", hidden=64, layers=layers, dropout=dropout), lr=5e-3,
-        seam_weight=seam_weight, lr_schedule="cosine", select_by="val_f1", patience=1000)
-
-
-def tuned_deep_config() -> TrainConfig:
-    """The tuned recipe with 6 convolutions instead of 3 (``--archs tuned-deep``): each edge sees seams 6 edges away
-    instead of 3, which is what the tuned model's remaining errors (2-5 edge detours one ring beside a true seam)
-    would need to be told apart."""
-    return tuned_config(layers=6)
-
-
-def tuned_deep_finetune_config(seam_weight: float = 2.0) -> TrainConfig:
-    """The 6-layer recipe for continuing a trained 6-layer model (``--archs tuned-deep-ft --init MODEL``): a second
-    half cosine from lr 2e-3 (two fifths of the first run's peak, so the start does not undo what the first run
-    learned). ``seam_weight`` 1 (``tuned-deep-ft-w1``) weighs both classes alike, which moves the 0.5 threshold
-    towards fewer false seams."""
-    return replace(tuned_config(layers=6, seam_weight=seam_weight), lr=2e-3)
-
-
-def tuned_deep_finetune_w1_config() -> TrainConfig:
-    return tuned_deep_finetune_config(seam_weight=1.0)
-
-
-RECIPES = {"fast": (fast_default, "core.learn.config.fast_default()"),
-           "tuned": (tuned_config, "bench/exp_common.tuned_config()"),
-           "tuned-deep": (tuned_deep_config, "bench/exp_common.tuned_deep_config()"),
-           "tuned-deep-ft": (tuned_deep_finetune_config, "bench/exp_common.tuned_deep_finetune_config()"),
-           "tuned-deep-ft-w1": (tuned_deep_finetune_w1_config, "bench/exp_common.tuned_deep_finetune_w1_config()")}
-"""Named training recipes other than the paper's: ``arch -> (config factory, how the tables name it)``."""
-
-
 def config_for(arch: str, max_seconds: float | None, max_epochs: int = 1000, seed: int = 0) -> TrainConfig:
-    """The paper's settings for ``arch`` (the fast default for ``"fast"``, the long-run recipe for ``"tuned"``)
-    with a wall-clock budget."""
-    base = RECIPES[arch][0]() if arch in RECIPES else paper_default(arch)
+    """The training settings behind ``--archs ARCH`` with a wall-clock budget: the named recipe of
+    ``core.learn.recipes`` when ARCH is one (``fast``, ``tuned``, ``tuned-deep``, ``tuned-deep-ft``,
+    ``tuned-deep-ft-w1``, ...), else the paper's setting for that architecture (``recipes.paper(ARCH)``)."""
+    base = recipes.recipe(arch) if arch in recipes.RECIPES else recipes.paper(arch)
     return replace(base, max_seconds=max_seconds, max_epochs=max_epochs, seed=seed)
 
 
 def recipe_name(arch: str) -> str:
     """How the tables name the settings ``config_for(arch, ...)`` uses."""
-    return RECIPES[arch][1] if arch in RECIPES else "the paper settings"
+    return f"core.learn.recipes.recipe({arch!r})" if arch in recipes.RECIPES else "the paper settings"
 
 
 def train_timed(train_set, val_set, config: TrainConfig, initial=None) -> tuple[object, dict]:
@@ -141,8 +91,8 @@ def cached_model(name: str, train_set, val_set, config: TrainConfig, retrain: bo
                  models_dir: Path | None = MODELS_DIR, any_config: bool = False, initial=None):
     """Train (or load a model this script trained before with the same config) and keep it in ``models_dir``.
     ``initial``: a model whose weights the training starts from (only when training).
-    ``any_config``: load the cached model even if its training config differs from ``config`` (e.g. after
-    ``fast_default()`` changed); its own config is in its metadata."""
+    ``any_config``: load the cached model even if its training config differs from ``config`` (e.g. after a
+    recipe in ``core.learn.recipes`` changed); its own config is in its metadata."""
     if models_dir is not None and not retrain:
         found = model_folder(name, models_dir)
         if (found / "model.json").is_file():
@@ -223,7 +173,7 @@ def bpp_app(test_set, probs, params: PostprocessParams = PostprocessParams()) ->
     of the post-processed seams against the truth."""
     per, counts = [], []
     for (mesh, truth), p in zip(test_set, probs):
-        stages = postprocess_stages(mesh, p, params)
+        stages = seams_from_probabilities(mesh, p, params)  # the pipeline's post-processing, step by step
         final = stages["ends"]
         counts.append(confusion(truth, final))
         per.append((uv_figures(mesh, stages["threshold"], params.min_shell_faces),
@@ -236,29 +186,3 @@ def bpp_app(test_set, probs, params: PostprocessParams = PostprocessParams()) ->
 def artist_figures(test_set, min_shell_faces: int = PostprocessParams().min_shell_faces) -> dict:
     """The artist's seams through the same unwrap, averaged over the test meshes."""
     return mean_figures([uv_figures(m, s, min_shell_faces) for m, s in test_set])
-
-
-def pct(x: float, digits: int = 2) -> str:
-    return "nan" if x is None or not math.isfinite(x) else f"{100 * x:.{digits}f}"
-
-
-def num(x: float, digits: int = 3) -> str:
-    return "nan" if x is None or not math.isfinite(float(x)) else f"{float(x):.{digits}f}"
-
-
-def md_table(header: list[str], rows: list[list]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
-    return "\n".join(lines)
-
-
-def write_result(name: str, text: str, data: dict | None = None, results_dir: Path = RESULTS) -> Path:
-    """Write ``results_dir/<name>.md`` (and ``<name>.json`` with the raw figures when ``data``), atomically."""
-    from core.io.atomic import atomic_write_text
-
-    results_dir = Path(results_dir)
-    path = write_table(name, text, results_dir, echo=False)
-    if data is not None:
-        atomic_write_text(results_dir / f"{name}.json", json.dumps(data, indent=1, default=float))
-    print(text, flush=True)
-    return path

@@ -3,12 +3,13 @@ the same style (the four high-resolution MakeHuman proxies, as they are and deci
 ``core.data.decimate``) and on other artists' meshes in ../shared/data (other styles, so low figures are expected).
 
 Figure: the tolerant F1 of shared/docs/metrics.md (``core.learn.metrics.tolerant_f1``, k = 2 mean edge lengths of the
-reference mesh), of the thresholded predictions (0.5) and of the post-processed seams (``core.seams.postprocess``
-defaults), against the file's own UV seams; also the exact edge F1 (same mesh, so exact matching is possible).
+reference mesh), of the thresholded predictions (0.5) and of the post-processed seams (``core.pipeline.run`` from
+the model, post-processing defaults, no unwrap), against the file's own UV seams; also the exact edge F1 (same mesh,
+so exact matching is possible).
 
 Usage::
 
-    nice -n 10 python bench/exp_generalization.py [--arch fast]   (uses bench/data/exp_models/table1_ARCH)
+    nice -n 10 python -m bench.exp_generalization [--arch fast | --model NAME]   (default: table1_ARCH)
 """
 
 from __future__ import annotations
@@ -20,13 +21,12 @@ import warnings
 import numpy as np
 import torch
 
-from exp_common import (MH10000_DIR, ROOT, SHARED_DATA, cached_model, config_for, load_mh10000, machine_note, md_table,
-                        model_folder, pct, write_result)
-
+from bench.common import ROOT, machine_note, md_table, pct, write_table
+from bench.exp_common import MH10000_DIR, SHARED_DATA, cached_model, config_for, load_mh10000, model_folder
+from core import pipeline
 from core.learn.checkpoint import load_model
 from core.learn.metrics import confusion, rates, tolerant_f1
-from core.seams.postprocess import PostprocessParams, postprocess
-from core.learn.predict import predict
+from core.seams.postprocess import PostprocessParams
 
 PROXIES = ("female_generic", "male_generic", "female_muscle_13442", "male_muscle_13290")
 OTHERS = ("makehuman/proxymeshes/female1605.obj", "keenan_crane/spot_triangulated.obj",
@@ -41,13 +41,11 @@ K = 2.0
 def evaluate_mesh(model, mesh, params: PostprocessParams = PostprocessParams(), k: float = K) -> dict:
     """Exact and tolerant figures of ``model`` on ``mesh`` against its own UV seams."""
     truth = np.asarray(mesh.uv_seams, dtype=bool)
-    t = time.perf_counter()
-    p = predict(mesh, model)
-    seconds = time.perf_counter() - t
+    found = pipeline.run(mesh, model=model, params=params, unwrap_map=False)
+    p, seconds, post = found.probabilities, found.seconds["predict"], found.seams
     pred = p >= 0.5
     exact = rates(confusion(truth, pred))
     tol = tolerant_f1(mesh, pred, mesh, truth, k=k)
-    post = postprocess(mesh, p, params)
     tol_post = tolerant_f1(mesh, post, mesh, truth, k=k)
     return {"faces": mesh.n_faces, "true_seams": int(truth.sum()), "exact": exact, "tolerant": tol,
             "tolerant_post": tol_post, "predict_seconds": seconds}
@@ -100,14 +98,14 @@ def load_groups(decimate_faces: int = 10000) -> dict[str, list]:
     return groups
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--arch", default="fast", help="Table 1 model (trained here with a budget if not cached)")
     ap.add_argument("--model", help="a model folder name under bench/data/exp_models, else bench/models "
                                          "(default: table1_ARCH)")
     ap.add_argument("--budget", type=float, default=150.0, help="training seconds when no Table 1 model exists")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
     splits = load_mh10000(args.data)
@@ -131,7 +129,7 @@ def main() -> None:
         f"Machine: {machine_note()}", "",
         f"Model: `{model.config.arch}` trained on {facts['train_meshes']} MH10000 training bodies (10000 faces each; "
         f"{facts['epochs']} epochs, {facts['train_seconds']:.0f} s; {folder.relative_to(ROOT)}). "
-        "Threshold 0.5; post-processed = `core.seams.postprocess` with "
+        "Threshold 0.5; post-processed = the post-processing of `core.pipeline` with "
         f"{params.to_dict()}. Tolerant F1: k = {K:g} mean edge lengths (of the file itself), "
         "shared/docs/metrics.md. The proxies reuse the hm08 UV layout on a different tessellation (26-28k "
         "triangles); the decimated rows are the same proxies through `core.data.decimate.decimate(m, 10000, seed=0)`.",
@@ -143,7 +141,7 @@ def main() -> None:
         f"(post-processed {dec['mean_tolerant_post_f1']:.3f}).", "",
         f"Whole run: {wall:.0f} s.", ""])
     data.update({"model": folder.name, "facts": facts, "machine": machine_note(), "wall_seconds": wall})
-    write_result("exp_generalization", text, data)
+    write_table("exp_generalization", text, data)
 
 
 if __name__ == "__main__":

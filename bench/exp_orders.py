@@ -5,7 +5,7 @@ sees many orders, prediction one. ``orders=K`` averages K orders, each paired wi
 for each model and K, the raw detection on the 3 test bodies at threshold 0.5 and at the validation bodies'
 best-F1 threshold (computed with the same K), the oracle TPR at the paper's FPR, and the prediction time. Usage::
 
-    nice -n 10 python bench/exp_orders.py --models x48_tuned-deep,x48_tuned [--orders 1,2,4,8]
+    nice -n 10 python -m bench.exp_orders --models x48_tuned-deep,x48_tuned [--orders 1,2,4,8] [--name exp_orders_x48]
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ import time
 
 import torch
 
-from exp_common import (MH10000_DIR, PAPER_BEST, beats_paper, best_f1_threshold, detection, load_mh10000,
-                        machine_note, md_table, model_folder, pct, probabilities, write_result)
-
+from bench.common import machine_note, md_table, pct, write_table
+from bench.exp_common import (MH10000_DIR, PAPER_BEST, beats_paper, best_f1_threshold, detection, load_mh10000,
+                              model_folder, probabilities)
 from core.learn.checkpoint import load_model
 
 HEADER = ["model", "orders", "FPR %", "TPR %", "Acc %", "val thr", "FPR % @val thr", "TPR % @val thr",
@@ -45,14 +45,14 @@ def row(name: str, r: dict) -> list:
             f"{r['predict_seconds_per_body']:.2f}"]
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--models", required=True, help="comma-separated model names (bench/data/exp_models, else "
                                                     "bench/models)")
     ap.add_argument("--orders", default="1,2,4,8", help="comma-separated K values")
     ap.add_argument("--name", default="exp_orders")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     splits = load_mh10000(args.data)
@@ -74,7 +74,7 @@ def main() -> None:
         f"Paper's best: FPR {pct(PAPER_BEST['fpr'])} %, TPR {pct(PAPER_BEST['tpr'])} %, accuracy "
         f"{pct(PAPER_BEST['accuracy'])} %.", "",
         md_table(HEADER, rows), "", f"Whole run: {wall:.0f} s.", ""])
-    write_result(args.name, text, {"models": data, "machine": machine_note(), "wall_seconds": wall})
+    write_table(args.name, text, {"models": data, "machine": machine_note(), "wall_seconds": wall})
 
 
 if __name__ == "__main__":

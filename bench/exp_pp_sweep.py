@@ -6,7 +6,7 @@ and the choice are ``core.seams.tuning``'s, the same ``graphseam tune`` runs.
 
 Usage::
 
-    nice -n 10 python bench/exp_pp_sweep.py [--model long_fast]
+    nice -n 10 python -m bench.exp_pp_sweep [--model long_fast] [--name exp_pp_sweep]
 """
 
 from __future__ import annotations
@@ -16,11 +16,10 @@ import time
 
 import torch
 
-from exp_common import (MH10000_DIR, ROOT, artist_figures, load_mh10000, machine_note, md_table, model_folder, num,
-                        probabilities, write_result)
-
-from core.seams import tuning as pp_tuning
+from bench.common import ROOT, machine_note, md_table, num, write_table
+from bench.exp_common import MH10000_DIR, artist_figures, load_mh10000, model_folder, probabilities
 from core.learn.checkpoint import load_model
+from core.seams import tuning as pp_tuning
 from core.seams.postprocess import PostprocessParams
 
 HEADER = ["threshold", "skeleton distance", "seam ends", "DST", "area distortion", "shells", "min shell",
@@ -55,12 +54,12 @@ def best_params(data: dict) -> PostprocessParams | None:
     return None if key is None else pp_tuning.params_from_key(key)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--model", default="long_fast")
     ap.add_argument("--name", default="exp_pp_sweep", help="results file name (bench/results/NAME.md and .json)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     val = load_mh10000(args.data)["val"]
@@ -78,10 +77,10 @@ def main() -> None:
                       "prunes stubs of up to 2 edges below mean probability 0.95, 'off' skips the stage); unwrap "
                       "quality 'final'. Means over the bodies (min shell: smallest; shells < 25: total).", "",
                       md_table(HEADER, rows), "",
-                      f"Chosen for the test bodies (bench/exp_table1.py): {_chosen(data, art)}.", "",
+                      f"Chosen for the test bodies (bench.exp_table1): {_chosen(data, art)}.", "",
                       f"Whole run: {wall:.0f} s.", ""])
     data.update({"artist": art, "machine": machine_note(), "wall_seconds": wall, "model": args.model})
-    write_result(args.name, text, data)
+    write_table(args.name, text, data)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""Which parts of the tuned recipe (``exp_common.tuned_config``) help: an ablation on MH10000 at one budget.
+"""Which parts of the tuned recipe (``core.learn.recipes.tuned``) help: an ablation on MH10000 at one budget.
 
 Variants of GraphSAGE-mean 3 x 64 on the fast default's features (Fourier position, normal, Gaussian curvature,
 dihedral angle, edge length ratio), lr 5e-3, seam weight 10:
@@ -6,7 +6,7 @@ dihedral angle, edge length ratio), lr 5e-3, seam weight 10:
 - ``base``: the long run's recipe (constant learning rate, kept epoch by validation loss);
 - ``+direction``: the edge direction feature added;
 - ``+cosine``: a cosine learning-rate schedule over the budget and the kept epoch chosen by validation F1;
-- ``tuned``: both (``exp_common.tuned_config`` at seam weight 10 and no dropout);
+- ``tuned``: both (``recipes.tuned`` at seam weight 10 and no dropout);
 - two variations of ``tuned``: seam weight 2 instead of 10, and dropout 0.2 before each convolution. (The final
   recipe has both: chosen among three 93-body runs by validation F1, where dropout, which slows the first
   minutes shown here, pays off over the hour.)
@@ -17,7 +17,7 @@ bodies at threshold 0.5. REDUCED: 20 bodies and a few minutes per variant (the t
 
 Usage::
 
-    nice -n 10 python bench/exp_recipe.py [--budget 300] [--train 20]
+    nice -n 10 python -m bench.exp_recipe [--budget 300] [--train 20]
 """
 
 from __future__ import annotations
@@ -29,9 +29,9 @@ from dataclasses import replace
 
 import torch
 
-from exp_common import (MH10000_DIR, detection, load_mh10000, machine_note, md_table, pct, probabilities,
-                        train_timed, tuned_config, write_result)
-
+from bench.common import machine_note, md_table, pct, write_table
+from bench.exp_common import MH10000_DIR, detection, load_mh10000, probabilities, train_timed
+from core.learn import recipes
 from core.learn.config import FeatureConfig
 
 HEADER = ["variant", "direction feature", "schedule / selection", "seam weight", "dropout", "epochs (kept)", "train s",
@@ -40,7 +40,7 @@ BASE_EDGE = ("dihedral", "length_ratio")
 
 
 def variants() -> dict:
-    tuned = tuned_config(seam_weight=10.0, dropout=0.0)
+    tuned = recipes.tuned(seam_weight=10.0, dropout=0.0)
     base = replace(tuned, lr_schedule="constant", select_by="val_loss", patience=50,
                    features=FeatureConfig(vertex=tuned.features.vertex, edge=BASE_EDGE))
     return {
@@ -81,13 +81,13 @@ def rows_for(results: list[dict]) -> list[list]:
     return rows
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--budget", type=float, default=300.0, help="training seconds per variant")
     ap.add_argument("--train", type=int, default=20, help="training bodies")
     ap.add_argument("--workers", type=int, default=2, help="variants trained at once (one core each)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     names = list(variants())
@@ -104,7 +104,7 @@ def main() -> None:
         "trains on 93 bodies for an hour (docs/experiments.md).", "",
         md_table(HEADER, rows_for(results)), "",
         f"Whole run: {wall:.0f} s.", ""])
-    write_result("exp_recipe", text, {"rows": results, "machine": machine_note(), "wall_seconds": wall,
+    write_table("exp_recipe", text, {"rows": results, "machine": machine_note(), "wall_seconds": wall,
                                       "budget": args.budget, "train_meshes": args.train})
 
 

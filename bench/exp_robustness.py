@@ -12,7 +12,7 @@ Noise (core.data.augment): a fraction 0.3 of the vertices get N(0, 0.1^2) x mean
 
 Usage::
 
-    nice -n 10 python bench/exp_robustness.py [--arch fast] [--budget 60] [--splits 5]
+    nice -n 10 python -m bench.exp_robustness [--arch fast] [--budget 60] [--splits 5]
 """
 
 from __future__ import annotations
@@ -23,8 +23,9 @@ import time
 import numpy as np
 import torch
 
-from exp_common import (MH10000_DIR, config_for, detection, load_mh10000, machine_note, md_table, pairs, pct,
-                        probabilities, recipe_name, train_timed, write_result)
+from bench.common import machine_note, md_table, pct, write_table
+from bench.exp_common import (MH10000_DIR, config_for, detection, load_mh10000, pairs, probabilities, recipe_name,
+                              train_timed)
 
 from core.data.augment import augment
 
@@ -112,8 +113,8 @@ def augmentation_runs(splits: dict, arch: str, budget: float, copies: int = 1, g
     return rows, data
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--arch", default="fast")
     ap.add_argument("--budget", type=float, default=60.0, help="training seconds per model")
@@ -121,7 +122,7 @@ def main() -> None:
     ap.add_argument("--skip-splits", action="store_true")
     ap.add_argument("--train", type=int, default=None,
                     help="training bodies per split and for the augmented run (default: all)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
     splits = load_mh10000(args.data)
@@ -149,7 +150,7 @@ def main() -> None:
         "edge lengths, core.data.augment), seeds per split and body. Detection: micro figures at threshold 0.5.", "",
         *sections, f"Whole run: {wall:.0f} s.", ""])
     data.update({"machine": machine_note(), "wall_seconds": wall})
-    write_result("exp_robustness", text, data)
+    write_table("exp_robustness", text, data)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ The defaults of the stage were chosen on the validation rows; the test rows are 
 
 Usage::
 
-    nice -n 10 python bench/exp_seam_ends.py [--model long_tuned]
+    nice -n 10 python -m bench.exp_seam_ends [--model long_tuned]
 """
 
 from __future__ import annotations
@@ -25,13 +25,12 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from exp_common import (MH10000_DIR, ROOT, artist_figures, bpp_app, load_mh10000, machine_note, md_table, model_folder,
-                        num, pct, probabilities, write_result)
-
+from bench.common import ROOT, machine_note, md_table, num, pct, write_table
+from bench.exp_common import MH10000_DIR, artist_figures, bpp_app, load_mh10000, model_folder, probabilities
 from core.learn.checkpoint import load_model
 from core.learn.metrics import confusion, rates, summed
-from core.seams.postprocess import PostprocessParams, ends_seams, threshold_seams
 from core.seams.ends import boundary_vertices, seam_degree
+from core.seams.postprocess import PostprocessParams, ends_seams, threshold_seams
 
 STRUCTURE_HEADER = ["split", "missed seam edges", "touching an open end", "between two open ends",
                     "median p (between two)", "false seam edges", "in dead-end branches", "in stubs <= 2 edges"]
@@ -140,11 +139,11 @@ def run(splits: dict, model, split_names=("val", "test"), log=print) -> tuple[li
     return structure_rows, variant_rows, data
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--model", default="long_tuned")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     splits = load_mh10000(args.data)
@@ -167,7 +166,7 @@ def main() -> None:
         md_table(VARIANT_HEADER, variant_rows), "",
         f"Whole run: {wall:.0f} s.", ""])
     data.update({"model": args.model, "machine": machine_note(), "wall_seconds": wall})
-    write_result("exp_seam_ends", text, data)
+    write_table("exp_seam_ends", text, data)
 
 
 if __name__ == "__main__":

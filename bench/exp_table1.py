@@ -10,7 +10,10 @@ stopping) and GAT / SAGE-LSTM train on fewer meshes; the table states both per r
 
 Usage::
 
-    nice -n 10 python bench/exp_table1.py [--budget 150] [--slow-budget 150] [--slow-train 15] [--archs gcn,...]
+    nice -n 10 python -m bench.exp_table1 [--budget 150] [--slow-budget 150] [--slow-train 15] [--archs gcn,...]
+
+``--archs`` takes architectures (the paper's setting for each) and the names of ``core.learn.recipes``
+(``fast``, ``tuned``, ``tuned-deep``, ``tuned-deep-ft``, ``tuned-deep-ft-w1``, ...).
 """
 
 from __future__ import annotations
@@ -22,15 +25,14 @@ from dataclasses import replace
 
 import torch
 
-import exp_pp_sweep
-from exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, Ensemble, artist_figures, beats_paper, best_f1_threshold,
-                        bpp_app, cached_model, config_for, detection, load_mh10000, machine_note, md_table,
-                        model_folder, num, pct, probabilities, write_result)
-
+from bench import exp_pp_sweep
+from bench.common import RESULTS, machine_note, md_table, num, pct, write_table
+from bench.exp_common import (MH10000_DIR, MODELS_DIR, PAPER_BEST, Ensemble, artist_figures, beats_paper,
+                              best_f1_threshold, bpp_app, cached_model, config_for, detection, load_mh10000,
+                              model_folder, probabilities, recipe_name)
 from core.learn.checkpoint import load_model
 from core.learn.metrics import confusion, rates, summed
 from core.seams.postprocess import PostprocessParams, ends_seams, threshold_seams
-from tables import RESULTS
 
 ALL_ARCHS = ("fast", "sage-mean", "gcn", "sage-gcn", "gin", "sage-pool", "gat", "sage-lstm")
 SLOW_ARCHS = ("gat", "sage-lstm")
@@ -38,7 +40,13 @@ NAMES = {"gcn": "GCN", "gat": "GAT", "sage-mean": "GraphSAGE mean", "sage-pool":
          "sage-gcn": "GraphSAGE gcn", "sage-lstm": "GraphSAGE LSTM", "gin": "GIN", "fast": "fast default",
          "tuned": "tuned (long-run recipe)",
          "tuned-deep": "tuned, 6 layers",
-         "tuned-deep-ft": "tuned, 6 layers, continued", "tuned-deep-ft-w1": "tuned, 6 layers, continued, seam weight 1", "ensemble": "ensemble of long runs (mean probability)"}
+         "tuned-deep-ft": "tuned, 6 layers, continued", "tuned-deep-ft-w1": "tuned, 6 layers, continued, seam weight 1",
+         "ensemble": "ensemble of long runs (mean probability)"}
+"""How the rows name an ``--archs`` entry (a recipe or architecture without a name here is named as given)."""
+
+
+def name_of(arch: str) -> str:
+    return NAMES.get(arch, arch)
 HEADER = ["model", "train meshes", "budget s", "epochs (best)", "train s", "FPR %", "TPR %", "Acc %", "F1 %",
           "TPR % @ FPR<=0.04%", "val thr", "FPR % @val thr", "TPR % @val thr", "Acc % @val thr", "dist BPP",
           "dist APP", "shells BPP", "shells APP", "min shell APP", "flips APP"]
@@ -95,7 +103,7 @@ def run_table1(splits: dict, archs=ALL_ARCHS, budget: float = 150.0, slow_budget
             _, app_val, _ = bpp_app(test, probs, chosen)
             data["rows"][arch]["app_val_params"] = {"params": chosen.to_dict(), **app_val}
         budget_text = "none" if b is None else f"{b:.0f}"
-        rows.append([NAMES[arch], len(train_set), budget_text, f"{facts['epochs']} ({facts['best_epoch']})",
+        rows.append([name_of(arch), len(train_set), budget_text, f"{facts['epochs']} ({facts['best_epoch']})",
                      f"{facts['train_seconds']:.0f}", pct(det["fpr"], 3), pct(det["tpr"]), pct(det["accuracy"]),
                      pct(det["f1"]), pct(det["roc_tpr_at_paper_fpr"]), num(thr, 3), pct(det_thr["fpr"], 3),
                      pct(det_thr["tpr"]), pct(det_thr["accuracy"]), num(bpp["area_distortion"]),
@@ -134,7 +142,7 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
         ("beats_paper_with_ends_at_val_threshold", "- The same, thresholded at the validation threshold, then the "
                                                    "seam-ends stage alone: "))
     for key, text in detection_targets:
-        met = [NAMES[a] for a, r in data["rows"].items() if r[key]]
+        met = [name_of(a) for a, r in data["rows"].items() if r[key]]
         out.append(text + (f"MET by {', '.join(met)}." if met else "MISSED by every row."))
     if "fast" in data["rows"]:
         d = data["rows"]["fast"]["detection"]
@@ -145,7 +153,7 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
         within = abs(app["shells"] - art["shells"]) <= 0.2 * art["shells"]
         small = app["small_shells"] == 0
         dist = app["area_distortion"] <= art["area_distortion"]
-        out.append(f"- {NAMES[arch]} after post-processing: shells {app['shells']:.1f} vs artist {art['shells']:.1f} "
+        out.append(f"- {name_of(arch)} after post-processing: shells {app['shells']:.1f} vs artist {art['shells']:.1f} "
                    f"({'within' if within else 'NOT within'} 20 %); shells below {params.min_shell_faces} faces: "
                    f"{app['small_shells']} ({'met' if small else 'missed'}); area distortion "
                    f"{app['area_distortion']:.3f} vs artist {art['area_distortion']:.3f} "
@@ -153,8 +161,8 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
         if "app_val_params" in r:
             v = r["app_val_params"]
             within = abs(v["shells"] - art["shells"]) <= 0.2 * art["shells"]
-            out.append(f"- {NAMES[arch]} after post-processing with the parameters chosen on the validation bodies "
-                       f"(bench/exp_pp_sweep.py: threshold {v['params']['threshold']}, skeleton distance "
+            out.append(f"- {name_of(arch)} after post-processing with the parameters chosen on the validation bodies "
+                       f"(bench.exp_pp_sweep: threshold {v['params']['threshold']}, skeleton distance "
                        f"{v['params']['skeleton_distance']}, seam ends "
                        f"{'on' if v['params'].get('max_gap', 0) or v['params'].get('max_spur', 0) else 'off'}, DST "
                        f"{'keeping' if v['params'].get('dst_keep_seams', True) else 'replacing'} seams): "
@@ -167,7 +175,7 @@ def targets_text(data: dict, params: PostprocessParams) -> list[str]:
 
 
 def swept_params(results_dir=RESULTS, names=("exp_pp_sweep",)) -> dict:
-    """``{model name: parameters}`` chosen on the validation bodies by the bench/exp_pp_sweep.py runs written as
+    """``{model name: parameters}`` chosen on the validation bodies by the bench.exp_pp_sweep runs written as
     ``bench/results/NAME.json``, for those that have run."""
     out = {}
     for name in names:
@@ -183,14 +191,15 @@ def _swept(path) -> dict:
     return {} if best is None or "model" not in sweep else {sweep["model"]: best}
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--budget", type=float, default=150.0, help="training seconds per fast architecture")
     ap.add_argument("--slow-budget", type=float, default=150.0, help="training seconds for GAT / SAGE-LSTM")
     ap.add_argument("--train", type=int, default=None, help="training meshes for the other rows (default: all)")
     ap.add_argument("--slow-train", type=int, default=15, help="training meshes for GAT / SAGE-LSTM")
-    ap.add_argument("--archs", help="comma-separated (default: all)")
+    ap.add_argument("--archs", help="comma-separated architectures or core.learn.recipes names (default: all "
+                                    "architectures and the fast recipe)")
     ap.add_argument("--retrain", action="store_true", help="ignore models cached in bench/data/exp_models")
     ap.add_argument("--eval-only", action="store_true",
                     help="use the cached models even where their training config differs from today's")
@@ -200,28 +209,20 @@ def main() -> None:
                                        "bench/models/NAME) for an extra row averaging their probabilities")
     ap.add_argument("--seed", type=int, default=0, help="training seed (TrainConfig.seed) of the rows trained here")
     ap.add_argument("--sweeps", default="exp_pp_sweep",
-                    help="comma-separated bench/exp_pp_sweep.py results (NAME of bench/results/NAME.json) whose "
+                    help="comma-separated bench.exp_pp_sweep results (NAME of bench/results/NAME.json) whose "
                          "validation-chosen parameters are applied to their model's row")
     ap.add_argument("--orders", type=int, default=1,
                     help="endpoint orders each model is averaged over at prediction (2 = both orders of every edge)")
     ap.add_argument("--init", help="model name (bench/data/exp_models/NAME, else bench/models/NAME) whose weights the "
                                    "rows trained here start from (the tuned-deep-ft recipes continue a 6-layer run)")
-    args = ap.parse_args()
-    torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
-    t0 = time.perf_counter()
-    splits = load_mh10000(args.data)
-    archs = tuple(args.archs.split(",")) if args.archs else ALL_ARCHS
-    params = PostprocessParams()
-    rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, args.train, params,
-                            retrain=args.retrain, model_prefix=args.model_prefix,
-                            eval_only=args.eval_only, val_params=swept_params(names=args.sweeps.split(",")),
-                            ensemble=[load_model(model_folder(n)) for n in args.ensemble.split(",")]
-                            if args.ensemble else None, seed=args.seed,
-                            initial=load_model(model_folder(args.init)) if args.init else None, orders=args.orders)
+    return ap.parse_args(argv)
+
+
+def intro_lines(args, splits: dict, params: PostprocessParams) -> list[str]:
+    """The table's description: data, settings, what was reduced, how detection and UV figures are measured."""
     test = splits["test"]
     n_tr, n_va, n_te = (len(splits[s]) for s in ("train", "val", "test"))
-    wall = time.perf_counter() - t0
-    text = "\n".join([
+    return [
         "# Table 1 on MH10000: architectures, seam detection and UV figures before/after post-processing", "",
         f"Machine: {machine_note()}", "",
         f"Data: MH10000 from `{args.data}` (bench/data, git-ignored): {n_tr} train / {n_va} validation / {n_te} test "
@@ -231,8 +232,9 @@ def main() -> None:
         + (f" The rows trained in this run start from the weights of `{args.init}` (`--init`; its own training is "
            "in its metadata)." if args.init else ""), "",
         "Settings: the paper's (3 layers x 64, residual after every layer, seam weight 100, Adam lr 5e-4, patience "
-        "50, features position + normal + Gaussian curvature, line graph); the fast default is "
-        "`core.learn.config.fast_default()`. REDUCED: training stops at the wall-clock budget in the 'budget s' column "
+        "50, features position + normal + Gaussian curvature, line graph); a row named by a recipe uses "
+        f"`core.learn.recipes` (the fast default is {recipe_name('fast')}). REDUCED: training stops at the "
+        "wall-clock budget in the 'budget s' column "
         f"(checked after each epoch) instead of only by early stopping; the rows train on the first "
         f"{args.train or n_tr} training bodies (column 'train meshes'), GAT and GraphSAGE-LSTM on the first "
         f"{args.slow_train} only (a step costs seconds on 2 shared cores). Torch runs 1 thread (2 threads measured "
@@ -246,16 +248,21 @@ def main() -> None:
         "'val thr' is the threshold of best F1 on the validation bodies, and the '@val thr' columns apply it to the "
         "test bodies (no test information used). UV figures: mean over the test bodies of "
         "`core.uv.unwrap.unwrap(quality='final')` (LSCM + SLIM, per-shell scaled area distortion as in "
-        "shared/docs/metrics.md); BPP = the thresholded seams, APP = `core.seams.postprocess.postprocess` with "
-        f"{params.to_dict()}; 'min shell' is the smallest shell in faces over the test bodies.", "",
+        "shared/docs/metrics.md); BPP = the thresholded seams, APP = the post-processing of `core.pipeline` with "
+        f"{params.to_dict()}; 'min shell' is the smallest shell in faces over the test bodies.", ""]
+
+
+def table_lines(rows: list, data: dict, params: PostprocessParams) -> list[str]:
+    """The main table, the seams after post-processing, and the seam-ends-only rows."""
+    return [
         md_table(HEADER, rows), "",
         "As trained (from each model's metadata): "
-        + "; ".join(f"{NAMES[a]}: features {r['features']['vertex']} + {r['features']['edge']}, lr {r['lr']}, "
+        + "; ".join(f"{name_of(a)}: features {r['features']['vertex']} + {r['features']['edge']}, lr {r['lr']}, "
                     f"seam weight {r['seam_weight']}" for a, r in data["rows"].items()) + ".", "",
         "Seams after post-processing against the artist's, edge by edge (micro over the test bodies; the paper "
         "reports detection before post-processing only):", "",
         md_table(["model", "FPR %", "TPR %", "Acc %", "F1 %"],
-                 [[NAMES[a], pct(r["app"]["detection"]["fpr"], 3), pct(r["app"]["detection"]["tpr"]),
+                 [[name_of(a), pct(r["app"]["detection"]["fpr"], 3), pct(r["app"]["detection"]["tpr"]),
                    pct(r["app"]["detection"]["accuracy"]), pct(r["app"]["detection"]["f1"])]
                   for a, r in data["rows"].items()]), "",
         "The thresholded seams (at 0.5, and at the validation threshold 'val thr') after the seam-ends stage alone "
@@ -264,19 +271,37 @@ def main() -> None:
         f"edges below mean probability {params.spur_max_probability} pruned; no skeleton, merge or DST), against "
         "the artist's:", "",
         md_table(["model", "threshold", "FPR %", "TPR %", "Acc %", "F1 %"],
-                 [[NAMES[a], label, pct(d["fpr"], 3), pct(d["tpr"]), pct(d["accuracy"]), pct(d["f1"])]
+                 [[name_of(a), label, pct(d["fpr"], 3), pct(d["tpr"]), pct(d["accuracy"]), pct(d["f1"])]
                   for a, r in data["rows"].items()
                   for label, d in (("0.5", r["detection_with_ends"]),
                                    (f"{r['val_threshold']:.3f} (val)", r["detection_with_ends_at_val_threshold"]))]),
-        "",
+        ""]
+
+
+def main(argv=None) -> None:
+    args = parse_args(argv)
+    torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
+    t0 = time.perf_counter()
+    splits = load_mh10000(args.data)
+    archs = tuple(args.archs.split(",")) if args.archs else ALL_ARCHS
+    params = PostprocessParams()
+    rows, data = run_table1(splits, archs, args.budget, args.slow_budget, args.slow_train, args.train, params,
+                            retrain=args.retrain, model_prefix=args.model_prefix,
+                            eval_only=args.eval_only, val_params=swept_params(names=args.sweeps.split(",")),
+                            ensemble=[load_model(model_folder(n)) for n in args.ensemble.split(",")]
+                            if args.ensemble else None, seed=args.seed,
+                            initial=load_model(model_folder(args.init)) if args.init else None, orders=args.orders)
+    wall = time.perf_counter() - t0
+    text = "\n".join([
+        *intro_lines(args, splits, params), *table_lines(rows, data, params),
         f"Paper's best (GraphSAGE-LSTM on CG10000): FPR {pct(PAPER_BEST['fpr'])} %, TPR {pct(PAPER_BEST['tpr'])} %, "
         f"accuracy {pct(PAPER_BEST['accuracy'])} %.", "",
         "## Targets", "", *targets_text(data, params), "",
         f"Whole run: {wall:.0f} s (models are cached in bench/data/exp_models/{args.model_prefix}_ARCH; a cached "
         "row reports its original train time).", ""])
-    data.update({"machine": machine_note(), "wall_seconds": wall, "splits": [n_tr, n_va, n_te],
-                 "slow_train": args.slow_train})
-    write_result(args.name, text, data)
+    data.update({"machine": machine_note(), "wall_seconds": wall,
+                 "splits": [len(splits[s]) for s in ("train", "val", "test")], "slow_train": args.slow_train})
+    write_table(args.name, text, data)
 
 
 if __name__ == "__main__":

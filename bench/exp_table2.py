@@ -15,7 +15,10 @@ Rows (all on the same probabilities, all flattened by ``core.uv.unwrap.unwrap(qu
 
 Usage::
 
-    nice -n 10 python bench/exp_table2.py [--arch ARCH]   (default: the best Table 1 row by test F1)
+    nice -n 10 python -m bench.exp_table2 [--arch ARCH | --model NAME]   (default: the best Table 1 row by test F1)
+
+The post-processing variants run through ``core.pipeline.seams_from_probabilities`` (the pipeline's own sequence
+of steps, with other parameters); each variant's seams are then unwrapped alone (``core.seams.tuning.uv_figures``).
 """
 
 from __future__ import annotations
@@ -28,14 +31,14 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from exp_common import (MH10000_DIR, RESULTS, UV_OPTIONS, load_mh10000, machine_note, md_table, model_folder, num,
-                        probabilities, uv_figures, write_result)
-
+from bench.common import RESULTS, machine_note, md_table, num, write_table
+from bench.exp_common import MH10000_DIR, UV_OPTIONS, load_mh10000, model_folder, probabilities, uv_figures
 from core.learn.checkpoint import load_model
+from core.mesh import seams_from_corner_uvs, shell_labels
+from core.pipeline import seams_from_probabilities
+from core.seams.postprocess import PostprocessParams
 from core.uv.cut import cut_mesh
 from core.uv.distortion import distortion_report
-from core.mesh import seams_from_corner_uvs, shell_labels
-from core.seams.postprocess import PostprocessParams, postprocess_stages
 
 HEADER = ["variant", "area distortion", "shells", "min shell", "shells < min", "flips", "seam edges", "seconds"]
 
@@ -82,14 +85,14 @@ def run_table2(test_set, probs, params: PostprocessParams = PostprocessParams(),
     no_ends = replace(params, max_gap=0, max_spur=0)  # the paper's stages only
     for (mesh, truth), p in zip(test_set, probs):
         t = time.perf_counter()
-        default = postprocess_stages(mesh, p, params)
+        default = seams_from_probabilities(mesh, p, params)
         t_default = time.perf_counter() - t
         t = time.perf_counter()
-        dst_stages = postprocess_stages(mesh, p, replace(params, skeleton_distance=0))
+        dst_stages = seams_from_probabilities(mesh, p, replace(params, skeleton_distance=0))
         dst_only = dst_stages["dst"]
         t_dst = time.perf_counter() - t
         t = time.perf_counter()
-        paper = postprocess_stages(mesh, p, replace(no_ends, nested=False))
+        paper = seams_from_probabilities(mesh, p, replace(no_ends, nested=False))
         t_paper = time.perf_counter() - t
         add("thresholded (BPP)", _ours(mesh, default["threshold"], ms))
         add("DST alone (no skeleton)", dict(_ours(mesh, dst_only, ms), post_seconds=t_dst))
@@ -121,13 +124,13 @@ def best_arch(results_dir=RESULTS) -> str:
     return max(data["rows"], key=lambda a: data["rows"][a]["detection"]["f1"])
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(MH10000_DIR))
     ap.add_argument("--arch", help="Table 1 model to use (default: the best by test F1)")
     ap.add_argument("--model", help="a model folder name under bench/data/exp_models, else bench/models "
                                          "(overrides --arch)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     torch.set_num_threads(1)  # measured: 2 threads are 3-4x slower than 1 on these loaded cores
     t0 = time.perf_counter()
     name = args.model or f"table1_{args.arch or best_arch()}"
@@ -153,7 +156,7 @@ def main() -> None:
         md_table(HEADER, rows), "",
         f"Whole run: {wall:.0f} s.", ""])
     data.update({"model": name, "machine": machine_note(), "wall_seconds": wall})
-    write_result("exp_table2", text, data)
+    write_table("exp_table2", text, data)
 
 
 if __name__ == "__main__":

@@ -1,25 +1,18 @@
-"""Shared pieces of the learning benchmarks: MakeHuman body splits, evaluation, timing, markdown tables."""
+"""Shared pieces of the learning benchmarks (bench_models, bench_fast_default, bench_inference,
+bench_default_model): generated MakeHuman body splits, evaluation of the network alone, inference timing, training
+to a CPU budget."""
 
 from __future__ import annotations
 
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
-import torch
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-DATA = ROOT.parent / "shared" / "data" / "makehuman"
+from bench.common import MAKEHUMAN, median_s
+from core.learn.metrics import best_tpr_at_fpr, confusion, rates, summed
+from core.learn.predict import predict
 
-from tables import RESULTS, machine_line, median_seconds, write_table  # noqa: E402,F401
-from core.learn.metrics import best_tpr_at_fpr, confusion, rates, summed  # noqa: E402
-from core.learn.predict import predict  # noqa: E402
-
-
-def machine_note() -> str:
-    return f"{machine_line()}; torch {torch.__version__} with {torch.get_num_threads()} threads."
+DATA = MAKEHUMAN
 
 
 def body_split(n_train: int, n_val: int, n_test: int, seed: int = 2026):
@@ -54,7 +47,7 @@ def inference_ms(model, mesh, runs: int = 5) -> tuple[float, float]:
         predict(mesh, model)
 
     warm = lambda: predict(mesh, model)  # noqa: E731
-    return 1000 * median_seconds(cold, runs), 1000 * median_seconds(warm, runs)
+    return 1000 * median_s(cold, runs)[0], 1000 * median_s(warm, runs)[0]
 
 
 def ten_k_face_mesh():
@@ -89,7 +82,3 @@ def train_with_cpu_budget(train_set, val_set, config, cpu_seconds: float):
 
     result = train(train_set, val_set, config, progress=watch, cancel=token)
     return result, time.process_time() - start_cpu, time.perf_counter() - start_wall
-
-
-def pct(x: float) -> str:
-    return f"{100 * x:.2f}"

@@ -26,7 +26,6 @@ from core.resources import bundled_model_dir
 from core.seams import labels
 from core.seams import postprocess as core_postprocess
 from core.seams import tuning as pp_tuning
-from core.uv import export
 from core.uv.unwrap import UnwrapOptions
 
 DEFAULT_MODEL_DIR = bundled_model_dir()
@@ -180,11 +179,6 @@ def refine_job(emit, mesh: Mesh, seams: np.ndarray):
 def unwrap(mesh: Mesh, seams: np.ndarray, quality: str = "preview"):
     """The pipeline's map of ``seams``: corner_uvs (F,3,2), shell_of_face, face_ratio, flipped, report."""
     return core_pipeline.run(mesh, seams=seams, options=UnwrapOptions(quality=quality)).unwrap
-
-
-def export_uv_map(path: str | Path, mesh: Mesh, result) -> None:
-    """Write the UV map (OBJ or glTF/GLB by suffix) through the core exporter."""
-    export.export_uv_map(path, mesh, result)
 
 
 def export_job(emit, mesh: Mesh, seams: np.ndarray, path: str) -> dict:

@@ -9,9 +9,12 @@ The recipe is scripts/default_model_config.json::
 With ``"tune": true`` the post-processing settings are then chosen on the validation creatures
 (``core.seams.tuning``, what ``graphseam tune`` does) and stored in the model, so the app opens on them.
 
-Usage::
+Usage (from the repository root; the same as ``python -m scripts.train_default_model``)::
 
     python scripts/train_default_model.py [--config scripts/default_model_config.json] [--out resources/models/default]
+
+The recipe's ``"train"`` is ``core.learn.recipes.bundled()`` (``graphseam train --recipe bundled``), checked by
+tests/bench/test_default_model.py. ``bench.bench_default_model`` imports :func:`train_default` to compare recipes.
 """
 
 from __future__ import annotations
@@ -23,9 +26,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+if not __package__:  # run as a file (python scripts/train_default_model.py): make the repository importable
+    sys.path.insert(0, str(ROOT))
 
-from core import pp_tuning  # noqa: E402
+from core.seams import tuning as pp_tuning  # noqa: E402
 from core.learn.checkpoint import save_model  # noqa: E402
 from core.learn.config import TrainConfig  # noqa: E402
 from core.data.demo import demo_family  # noqa: E402

@@ -3,22 +3,18 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from bench import bench_default_model
+from core.learn.checkpoint import load_model
+from core.learn.config import TrainConfig
+from core.seams import tuning as pp_tuning
+from scripts.train_default_model import DEFAULT_CONFIG, demo_splits
+
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "bench"))
-sys.path.insert(0, str(ROOT / "scripts"))
-
-import bench_default_model  # noqa: E402
-from train_default_model import DEFAULT_CONFIG, demo_splits  # noqa: E402
-
-from core import pp_tuning  # noqa: E402
-from core.learn.checkpoint import load_model  # noqa: E402
-from core.learn.config import TrainConfig  # noqa: E402
 
 BUNDLED = ROOT / "resources" / "models" / "default"
 
@@ -34,6 +30,15 @@ def test_the_bundled_model_is_the_one_its_recipe_describes():
     if recipe.get("tune"):  # the settings the app opens on were chosen on the validation creatures
         assert pp_tuning.carried_params(model) is not None
         assert model.metadata[pp_tuning.METADATA_KEY]["evidence"]["meshes"] == [m.name for m, _ in val]
+
+
+def test_the_bundled_recipe_is_the_named_core_recipe():
+    """``core.learn.recipes.bundled()`` is what ``scripts/default_model_config.json`` trains (one recipe, two
+    readers: the script and ``graphseam train --recipe bundled``)."""
+    from core.learn import recipes
+
+    recipe = json.loads(DEFAULT_CONFIG.read_text())
+    assert TrainConfig.from_dict(recipe["train"]) == recipes.recipe("bundled")
 
 
 def test_a_recipe_trains_tunes_and_measures_end_to_end():
@@ -71,7 +76,9 @@ def test_the_bundled_models_held_out_figures_come_from_its_weights():
     _, _, test = demo_splits(recipe["demo"])
     threshold = TrainConfig.from_dict(recipe["train"]).threshold
     figures = rates(summed(confusion(s, predict(m, model) >= threshold) for m, s in test))
-    assert figures == pytest.approx(model.metadata["test_metrics"], abs=1e-9)
+    # Rates over whole edges: another machine's float summation order may move an edge that sits at the threshold
+    # across it, so allow a handful of edges (the held-out creatures have about 10^4).
+    assert figures == pytest.approx(model.metadata["test_metrics"], abs=2e-3)
 
 
 def test_retraining_the_recipe_reproduces_the_bundled_models_first_epochs():
@@ -80,7 +87,7 @@ def test_retraining_the_recipe_reproduces_the_bundled_models_first_epochs():
     import torch
 
     from core.progress import CancelToken
-    from train_default_model import train_default
+    from scripts.train_default_model import train_default
 
     recipe = json.loads(DEFAULT_CONFIG.read_text())
     history = load_model(BUNDLED).metadata["history"]
@@ -99,9 +106,10 @@ def test_retraining_the_recipe_reproduces_the_bundled_models_first_epochs():
         torch.set_num_threads(threads)
     again = meta["history"]
     assert len(again) == 2
-    # Same seeds, data and code give the same numbers up to float summation order: the suite measured differences
-    # of 3e-5 (relative) in the validation loss on loaded cores, while another seed or recipe moves them by percent.
+    # Same seeds, data and code give the same numbers up to float summation order, which differs between machines
+    # and thread counts (measured: 3e-5 relative on this machine's loaded cores, 2.9e-3 on a fresh machine with the
+    # README's install). What must hold anywhere is the recipe (checked bit for bit above) and numbers within 1 %.
     for a, b in zip(again, history[:2]):
         assert set(a) == set(b)
         for key in a:
-            assert a[key] == pytest.approx(b[key], rel=1e-3), key
+            assert a[key] == pytest.approx(b[key], rel=1e-2, abs=1e-3), key

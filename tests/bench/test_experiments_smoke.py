@@ -1,4 +1,4 @@
-"""Smoke test of the experiment scripts' core functions (bench/exp_*.py) on tiny labelled cubes.
+"""Smoke test of the experiment scripts' core functions (bench.exp_*) on tiny labelled cubes.
 
 Checks the shape of every table (rows and columns) and that its numbers are finite; the real runs on MH10000 are
 in bench/results/exp_*.md.
@@ -7,28 +7,17 @@ in bench/results/exp_*.md.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-BENCH = Path(__file__).resolve().parents[2] / "bench"
-sys.path.insert(0, str(BENCH))
-
-from tests.core.learning_meshes import uv_cube  # noqa: E402
-from core.errors import GraphSeamError  # noqa: E402
-from core.seams.postprocess import PostprocessParams  # noqa: E402
-
-import exp_common  # noqa: E402
-import exp_generalization  # noqa: E402
-import exp_robustness  # noqa: E402
-import exp_table1  # noqa: E402
-import exp_pp_sweep  # noqa: E402
-import exp_recipe  # noqa: E402
-import exp_seam_ends  # noqa: E402
-import exp_table2  # noqa: E402
+from bench import (exp_common, exp_generalization, exp_pp_sweep, exp_recipe, exp_robustness, exp_seam_ends,
+                   exp_table1, exp_table2)
+from core.errors import GraphSeamError
+from core.learn import recipes
+from core.seams.postprocess import PostprocessParams
+from tests.core.learning_meshes import uv_cube
 
 
 def _finite_cells(rows, skip_first: int = 1) -> list[float]:
@@ -184,7 +173,7 @@ def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
     v = exp_recipe.variants()
     assert list(v)[:4] == ["base", "+direction", "+cosine", "tuned"]
     assert v["tuned, seam weight 2"].seam_weight == 2.0 and v["tuned, dropout 0.2"].model.dropout == 0.2
-    assert v["tuned"] == exp_common.tuned_config(seam_weight=10.0, dropout=0.0)
+    assert v["tuned"] == recipes.tuned(seam_weight=10.0, dropout=0.0)
     # One table of named recipes: config_for builds them, recipe_name names them (never as the paper's settings).
     assert exp_common.config_for("tuned", 60.0).lr_schedule == "cosine"
     deep = exp_common.config_for("tuned-deep", 60.0)
@@ -196,7 +185,12 @@ def test_recipe_ablation_variants_differ_in_one_thing_each(cubes):
         assert (ft.features, ft.model, ft.lr, ft.seam_weight) == (deep.features, deep.model, 2e-3, weight)
         assert replace(ft, lr=deep.lr, seam_weight=deep.seam_weight) == deep
     assert [exp_common.recipe_name(a) for a in ("fast", "tuned", "gin")] == [
-        "core.learn.config.fast_default()", "bench/exp_common.tuned_config()", "the paper settings"]
+        "core.learn.recipes.recipe('fast')", "core.learn.recipes.recipe('tuned')", "the paper settings"]
+    # the bench's recipe names are core.learn.recipes' names: --archs tuned trains recipes.recipe("tuned")
+    for name in ("fast", "tuned", "tuned-deep", "tuned-deep-ft", "tuned-deep-ft-w1"):
+        assert exp_common.config_for(name, 60.0) == replace(recipes.recipe(name), max_seconds=60.0, max_epochs=1000,
+                                                            seed=0)
+    assert exp_common.config_for("gin", 60.0) == replace(recipes.paper("gin"), max_seconds=60.0, max_epochs=1000)
     assert "direction" not in v["base"].features.edge and "direction" in v["+direction"].features.edge
     assert (v["+cosine"].lr_schedule, v["+cosine"].select_by) == ("cosine", "val_f1")
     assert v["+direction"].model == v["base"].model == v["tuned"].model
@@ -261,7 +255,7 @@ def test_cached_model_trains_once_then_loads_until_retrain(cubes, tmp_path):
 
 
 def test_orders_rows_measure_each_k_on_the_same_bodies(cubes, tiny_model):
-    import exp_orders
+    from bench import exp_orders
     splits = {"train": cubes[:2], "val": cubes[2:3], "test": cubes[3:]}
     one, two = (exp_orders.measure(tiny_model, splits, k) for k in (1, 2))
     assert one["orders"] == 1 and two["orders"] == 2
