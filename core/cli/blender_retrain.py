@@ -1,0 +1,64 @@
+"""``graphseam blender retrain``: the app's one-click retrain on a style set, for the Blender add-on.
+
+The same run as the app's Style set > Retrain (``graphseam_gui.pipeline.retrain_job``): the
+``core.learn.recipes.retrain()`` settings, every entry of the style set (the last one held out for validation when
+there are three or more), the model saved in the style set's ``models/`` and made its active model. Progress goes to
+stdout as JSON lines; SIGTERM or Ctrl-C cancels it, and then nothing is saved.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from dataclasses import replace
+
+from core.cli.blender_exchange import result_document
+
+
+def retrain(style_root: str, max_epochs: int | None, max_seconds: float | None, progress) -> tuple[int, dict]:
+    """Train on the style set at ``style_root``; ``(exit status, result document)``."""
+    from core.data.style_set import StyleSet, StyleSetError
+    from core.learn import recipes
+    from core.progress import CancelToken, report
+
+    style = StyleSet(style_root)
+    names = style.names()
+    if not names:
+        raise StyleSetError(f"{style.root}: the style set has no labelled meshes to train on; add a mesh first")
+    changes = {k: v for k, v in (("max_epochs", max_epochs), ("max_seconds", max_seconds)) if v is not None}
+    config = replace(recipes.retrain(), **changes)
+    pairs = []
+    for i, name in enumerate(names):
+        report(progress, "load", i, len(names), name)
+        pairs.append(style.load(name))
+    train_set, val_set = (pairs[:-1], pairs[-1:]) if len(pairs) >= 3 else (pairs, [])
+    cancel = CancelToken()
+    previous = {s: signal.signal(s, lambda *_: cancel.cancel()) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        result = _train(train_set, val_set, config, progress, cancel)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if result.cancelled or cancel.cancelled:
+        return 130, result_document("retrain", None, outcome="cancelled")
+    from core.learn.checkpoint import save_model
+
+    model_dir = style.new_model_dir()
+    save_model(model_dir, result.model, {"style_set_meshes": [m.name for m, _ in train_set + val_set],
+                                         "stop_reason": result.stop_reason, "train_seconds": result.seconds})
+    style.set_active_model(model_dir.name)
+    best = result.history[result.best_epoch] if result.best_epoch >= 0 else {}
+    return 0, result_document("retrain", None, outcome="done", model=str(model_dir), model_name=model_dir.name,
+                              meshes=names, validation=[m.name for m, _ in val_set], epochs=len(result.history),
+                              best_epoch=result.best_epoch, stop_reason=result.stop_reason,
+                              seconds=round(result.seconds, 3), best=best)
+
+
+def _train(train_set, val_set, config, progress, cancel):
+    """``core.learn.training.train`` leaving one core to Blender, as the app leaves one to its window."""
+    import torch
+
+    from core.learn import training
+
+    torch.set_num_threads(max(1, min(torch.get_num_threads(), (os.cpu_count() or 2) - 1)))
+    return training.train(train_set, val_set, config, progress=progress, cancel=cancel)
