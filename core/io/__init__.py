@@ -6,6 +6,7 @@ import struct
 from pathlib import Path
 
 from core.errors import GraphSeamError, MeshError
+from core.limits import brief_text
 from core.mesh import Mesh
 
 MESH_SUFFIXES = (".obj", ".ply", ".gltf", ".glb")
@@ -46,18 +47,30 @@ def load_mesh(path: str | Path, group: str | None = None) -> Mesh:
     except (ValueError, IndexError, KeyError, TypeError, OverflowError, MemoryError, RecursionError,
             struct.error) as exc:
         # A reader missed a malformed case: still one clear error naming the file, never a traceback.
-        raise MeshError(path, f"cannot be read as {suffix[1:].upper()} ({type(exc).__name__}: {exc})") from None
+        raise MeshError(path, f"cannot be read as {suffix[1:].upper()} ({type(exc).__name__}: "
+                              f"{brief_text(exc, 160)})") from None
     from core.io.validate import validate_mesh
     return validate_mesh(mesh, path)
 
 
+def is_scanned(path: Path, root: Path) -> bool:
+    """Whether a folder scan below ``root`` takes ``path``: a mesh suffix, and no hidden file or folder on the way
+    (``.name``: where editors, version control and GraphSeam's own temporary files live; an interrupted write
+    leaves ``.<name>.<random>.tmp``)."""
+    if path.suffix.lower() not in MESH_SUFFIXES:
+        return False
+    parts = path.relative_to(root).parts
+    return not any(part.startswith(".") for part in parts)
+
+
 def find_mesh_files(paths) -> list[Path]:
-    """Expand files and folders (searched recursively) into a sorted list of mesh files."""
+    """Expand files and folders (searched recursively, skipping hidden files and folders) into a sorted list of
+    mesh files. A file named explicitly is kept as it is."""
     out: list[Path] = []
     for p in paths:
         p = Path(p)
         if p.is_dir():
-            out += sorted(q for q in p.rglob("*") if q.suffix.lower() in MESH_SUFFIXES and q.is_file())
+            out += sorted(q for q in p.rglob("*") if is_scanned(q, p) and q.is_file())
         else:
             out.append(p)
     return out

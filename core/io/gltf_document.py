@@ -2,22 +2,22 @@
 
 :func:`parse_container` splits a file's bytes into the JSON document and the GLB binary chunk (GLB v2, or v1 binary
 glTF); :class:`GltfDocument` resolves references by index (glTF 2.0 lists) or by id (glTF 1.0 dicts), loads
-buffers lazily (the binary chunk, ``data:`` URIs or files beside the document) and reads accessors, sparse ones
+buffers lazily (the binary chunk, ``data:`` URIs or files inside the document's folder: :mod:`core.io.gltf_uri`) and reads accessors, sparse ones
 included, as numpy arrays. Every malformed reference or short buffer is one :class:`~core.errors.MeshError`
 naming the file. Reading meshes out of the document is :mod:`core.io.gltf_read`.
 """
 
 from __future__ import annotations
 
-import base64
-import json
 import struct
 from pathlib import Path
-from urllib.parse import unquote
 
 import numpy as np
 
 from core.errors import MeshError
+from core.io.gltf_uri import UriRefused, decode_data_uri, is_data_uri, read_asset_file, resolve_asset_uri
+from core.jsonsafe import JsonProblem, parse as parse_json
+from core.limits import brief, max_buffer_bytes
 
 _COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
@@ -36,6 +36,7 @@ class GltfDocument:
         self.doc = doc
         self.glb_bin = glb_bin
         self._buffers: dict = {}
+        self._accessors: dict = {}
 
     def error(self, problem: str) -> MeshError:
         return MeshError(self.path, problem)
@@ -49,50 +50,70 @@ class GltfDocument:
                 return coll[ref]
         except TypeError:
             pass
-        raise self.error(f"{_SINGULAR.get(kind, kind)} {ref!r} is referenced but does not exist")
+        raise self.error(f"{_SINGULAR.get(kind, kind)} {brief(ref)} is referenced but does not exist")
 
     def refs(self, kind: str) -> list:
         coll = self.doc.get(kind) or []
         return list(range(len(coll))) if isinstance(coll, list) else list(coll)
 
-    def buffer(self, ref) -> bytes:
-        if ref in self._buffers:
-            return self._buffers[ref]
+    def buffer(self, ref):
+        """The bytes of buffer ``ref`` (a ``bytes`` or ``memoryview``), cut to its declared ``byteLength``."""
+        key = ref if _hashable(ref) else repr(ref)
+        if key in self._buffers:
+            return self._buffers[key]
         buf = self.item("buffers", ref)
+        if not isinstance(buf, dict):
+            raise self.error(f"buffer {brief(ref)} is not a JSON object")
         uri = buf.get("uri")
-        if uri is None or ref == "binary_glTF":
-            if self.glb_bin is None:
-                raise self.error(f"buffer {ref!r} has no uri and the file has no binary chunk")
-            data = self.glb_bin
-        elif uri.startswith("data:"):
-            try:
-                data = base64.b64decode(uri.split(",", 1)[1], validate=False)
-            except (ValueError, IndexError):
-                raise self.error(f"buffer {ref!r} has a malformed data: uri") from None
-        else:
-            file = self.path.parent / unquote(uri)
-            try:
-                data = file.read_bytes()
-            except OSError as exc:
-                raise self.error(f"cannot read buffer file {uri!r} ({exc.strerror or exc})") from None
         length = buf.get("byteLength")
-        if isinstance(length, int) and len(data) < length:
-            raise self.error(f"buffer {ref!r} is truncated (byteLength {length}, only {len(data)} bytes present)")
-        self._buffers[ref] = data
+        if length is not None and (not isinstance(length, int) or isinstance(length, bool) or length < 0):
+            raise self.error(f"buffer {brief(ref)} has an invalid byteLength {brief(length)}")
+        if length is not None and length > max_buffer_bytes():
+            raise self.error(f"buffer {brief(ref)} declares {brief(length)} bytes, more than the limit of "
+                             f"{max_buffer_bytes()} (GRAPHSEAM_MAX_BUFFER_BYTES)")
+        try:
+            if uri is None or ref == "binary_glTF":
+                if self.glb_bin is None:
+                    raise self.error(f"buffer {brief(ref)} has no uri and the file has no binary chunk")
+                data = memoryview(self.glb_bin)
+            elif is_data_uri(uri):
+                data = decode_data_uri(uri)
+            else:
+                data = self._external(uri, length)
+        except UriRefused as exc:
+            raise self.error(f"buffer {brief(ref)}: uri {brief(uri)} refused: {exc}") from None
+        if length is not None:
+            if len(data) < length:
+                raise self.error(f"buffer {brief(ref)} is truncated (byteLength {length}, only {len(data)} bytes "
+                                 "present)")
+            data = data[:length]
+        self._buffers[key] = data
         return data
 
-    def _read_view(self, view_ref, byte_offset: int, dtype, count: int, width: int, stride: int | None,
-                   what: str) -> np.ndarray:
+    def _external(self, uri: str, length: int | None) -> bytes:
+        target = resolve_asset_uri(self.path, uri)
+        try:
+            return read_asset_file(target, length)
+        except OSError as exc:
+            raise self.error(f"cannot read buffer file {brief(uri)} ({exc.strerror or type(exc).__name__})") from None
+
+    def _read_view(self, view_ref, byte_offset, dtype, count: int, width: int, stride, what: str) -> np.ndarray:
         view = self.item("bufferViews", view_ref)
-        data = self.buffer(view["buffer"])
+        if not isinstance(view, dict):
+            raise self.error(f"{what}: bufferView {brief(view_ref)} is not a JSON object")
+        data = self.buffer(view.get("buffer"))
         elem = np.dtype(dtype).itemsize * width
+        view_offset = _index(self, view.get("byteOffset", 0), f"{what}: bufferView byteOffset")
+        view_length = _index(self, view.get("byteLength", len(data)), f"{what}: bufferView byteLength")
         stride = view.get("byteStride") or stride or elem
-        start = int(view.get("byteOffset", 0)) + int(byte_offset)
-        view_end = int(view.get("byteOffset", 0)) + int(view.get("byteLength", len(data)))
+        if not isinstance(stride, int) or isinstance(stride, bool) or not elem <= stride <= 1 << 16:
+            raise self.error(f"{what}: byteStride {brief(stride)} is invalid (elements are {elem} bytes)")
+        start = view_offset + _index(self, byte_offset, f"{what}: byteOffset")
         end = start + stride * (count - 1) + elem if count else start
-        if start < 0 or end > min(view_end, len(data)):
-            raise self.error(f"{what} reads past the end of its buffer (needs bytes {start}..{end}, "
-                             f"buffer view holds {min(view_end, len(data))})")
+        limit = min(view_offset + view_length, len(data))
+        if end > limit:
+            raise self.error(f"{what} reads past the end of its buffer (needs {brief(end)} bytes, the buffer view "
+                             f"ends at {limit})")
         if count == 0:
             return np.zeros((0, width), dtype=dtype)
         arr = np.ndarray((count, width), dtype=np.dtype(dtype).newbyteorder("<"), buffer=data, offset=start,
@@ -100,15 +121,29 @@ class GltfDocument:
         return arr.astype(dtype)
 
     def accessor(self, ref, what: str) -> np.ndarray:
-        """``(count, width)`` values of an accessor (normalized integers scaled to [0, 1] or [-1, 1])."""
+        """``(count, width)`` values of an accessor (normalized integers scaled to [0, 1] or [-1, 1]), read once
+        however many primitives use it (read-only: copy before changing it)."""
+        key = repr(ref)
+        if key not in self._accessors:
+            out = self._read_accessor(ref, what)
+            out.flags.writeable = False
+            self._accessors[key] = out
+        return self._accessors[key]
+
+    def _read_accessor(self, ref, what: str) -> np.ndarray:
         acc = self.item("accessors", ref)
-        what = f"{what} (accessor {ref!r})"
-        dtype = _COMPONENT.get(acc.get("componentType"))
-        width = _WIDTH.get(acc.get("type"))
+        what = f"{what} (accessor {brief(ref)})"
+        if not isinstance(acc, dict):
+            raise self.error(f"{what} is not a JSON object")
+        dtype = _COMPONENT.get(acc.get("componentType")) if _hashable(acc.get("componentType")) else None
+        width = _WIDTH.get(acc.get("type")) if _hashable(acc.get("type")) else None
         count = acc.get("count")
-        if dtype is None or width is None or not isinstance(count, int) or count < 0:
+        if dtype is None or width is None or not isinstance(count, int) or isinstance(count, bool) or count < 0:
             raise self.error(f"{what} has an unknown componentType/type/count "
-                             f"({acc.get('componentType')!r}, {acc.get('type')!r}, {count!r})")
+                             f"({brief(acc.get('componentType'))}, {brief(acc.get('type'))}, {brief(count)})")
+        if count * width * 8 > max_buffer_bytes():
+            raise self.error(f"{what} declares {count} elements, more than the buffer limit allows "
+                             f"({max_buffer_bytes()} bytes, GRAPHSEAM_MAX_BUFFER_BYTES)")
         if "bufferView" in acc:
             out = self._read_view(acc["bufferView"], acc.get("byteOffset", 0), dtype, count, width,
                                   acc.get("byteStride"), what)
@@ -116,7 +151,9 @@ class GltfDocument:
             out = np.zeros((count, width), dtype=dtype)
         sparse = acc.get("sparse")
         if sparse:
-            n = int(sparse["count"])
+            n = sparse["count"]
+            if not isinstance(n, int) or isinstance(n, bool) or not 0 <= n <= count:
+                raise self.error(f"{what} has a sparse count {brief(n)} outside 0..{count}")
             idx_dtype = _COMPONENT.get(sparse["indices"].get("componentType"))
             if idx_dtype is None:
                 raise self.error(f"{what} has sparse indices of unknown componentType")
@@ -170,12 +207,20 @@ def parse_container(path: Path, raw: bytes) -> tuple[dict, bytes | None]:
             raise MeshError(path, "not a GLB file (missing the 'glTF' header)")
         json_bytes = raw
     try:
-        doc = json.loads(json_bytes.decode("utf-8-sig"))
-    except UnicodeDecodeError:
-        raise MeshError(path, "not a glTF file (not UTF-8 JSON text)") from None
-    except json.JSONDecodeError as exc:
-        raise MeshError(path, f"not a glTF file (invalid JSON at line {exc.lineno} column {exc.colno}: "
-                              f"{exc.msg})") from None
+        doc = parse_json(json_bytes)
+    except JsonProblem as exc:
+        raise MeshError(path, f"not a glTF file ({exc})") from None
     if not isinstance(doc, dict):
         raise MeshError(path, "not a glTF file (the JSON is not an object)")
     return doc, glb_bin
+
+
+def _hashable(value) -> bool:
+    return isinstance(value, (str, int, float, type(None)))
+
+
+def _index(d: GltfDocument, value, what: str) -> int:
+    """A byte offset or length from the file: a non-negative integer below 2**53."""
+    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value < 1 << 53:
+        raise d.error(f"{what} {brief(value)} is not a valid byte count")
+    return value

@@ -2,7 +2,9 @@
 
 Every triangle primitive (modes 4, 5, 6) of every mesh instance is placed with its node's world transform, the
 vertices glTF splits at UV and normal seams are welded back (:func:`core.io.polygons.weld_positions`), and each
-instance becomes one face group. The container and accessors are :mod:`core.io.gltf_document`.
+instance becomes one face group; a mesh placed many times is read and welded once. The container and accessors
+are :mod:`core.io.gltf_document`, the bounded scene graph :mod:`core.io.gltf_scene`, where a ``uri`` may point
+:mod:`core.io.gltf_uri`.
 """
 
 from __future__ import annotations
@@ -14,60 +16,12 @@ import numpy as np
 from core.errors import MeshError, warn_repair
 from core.io.files import read_mesh_bytes
 from core.io.gltf_document import GltfDocument, parse_container
+from core.io.gltf_scene import check_instanced_faces, mesh_item, named_instances
 from core.io.polygons import weld_positions
+from core.limits import brief, brief_text
 from core.mesh import Mesh
 
 _UNSUPPORTED_EXTENSIONS = ("KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_meshopt_compression")
-
-
-def _node_matrix(node: dict) -> np.ndarray:
-    """Local 4x4 transform of a node (``matrix`` is column-major; else translation * rotation * scale)."""
-    if "matrix" in node:
-        return np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T
-    m = np.eye(4)
-    x, y, z, w = (float(c) for c in node.get("rotation", (0, 0, 0, 1)))
-    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-    m[:3, :3] = r * np.asarray(node.get("scale", (1, 1, 1)), dtype=np.float64)[None, :]
-    m[:3, 3] = np.asarray(node.get("translation", (0, 0, 0)), dtype=np.float64)
-    return m
-
-
-def _mesh_instances(d: GltfDocument) -> list[tuple[object, np.ndarray, str]]:
-    """``(mesh ref, world matrix, group name)`` for every placed mesh, in scene order; unplaced meshes last."""
-    scenes = d.doc.get("scenes")
-    scene_ref = d.doc.get("scene")
-    if scenes:
-        if scene_ref is None:
-            scene_ref = 0 if isinstance(scenes, list) else next(iter(scenes))
-        roots = list(d.item("scenes", scene_ref).get("nodes", []))
-    else:
-        children = {c for ref in d.refs("nodes") for c in d.item("nodes", ref).get("children", [])}
-        roots = [ref for ref in d.refs("nodes") if ref not in children]
-    out = []
-    stack = [(ref, np.eye(4), ()) for ref in reversed(roots)]
-    while stack:
-        ref, parent, ancestors = stack.pop()
-        if ref in ancestors:
-            raise d.error(f"node {ref!r} is its own ancestor (cyclic node hierarchy)")
-        if len(ancestors) > 256:
-            raise d.error("node hierarchy deeper than 256 levels")
-        node = d.item("nodes", ref)
-        world = parent @ _node_matrix(node)
-        mesh_refs = [node["mesh"]] if "mesh" in node else list(node.get("meshes", []))
-        for m in mesh_refs:
-            # Skinned meshes are defined in bind pose: the spec says to ignore the node's own transform.
-            matrix = np.eye(4) if "skin" in node else world
-            name = node.get("name") or d.item("meshes", m).get("name") or f"mesh{m}"
-            out.append((m, matrix, str(name)))
-        for c in reversed(node.get("children", [])):
-            stack.append((c, world, ancestors + (ref,)))
-    placed = {m for m, _, _ in out}
-    for m in d.refs("meshes"):
-        if m not in placed:
-            out.append((m, np.eye(4), str(d.item("meshes", m).get("name") or f"mesh{m}")))
-    return out
 
 
 def _primitive_triangles(d: GltfDocument, mesh_ref, k: int, prim: dict):
@@ -133,8 +87,8 @@ def read_gltf(path: str | Path, group: str | None = None) -> Mesh:
         raise
     except KeyError as exc:
         raise MeshError(path, f"malformed glTF (a required property {exc} is missing)") from None
-    except (TypeError, ValueError, IndexError, AttributeError) as exc:
-        raise MeshError(path, f"malformed glTF ({type(exc).__name__}: {exc})") from None
+    except (TypeError, ValueError, IndexError, AttributeError, OverflowError) as exc:
+        raise MeshError(path, f"malformed glTF ({type(exc).__name__}: {brief_text(exc, 160)})") from None
 
 
 def _read_document(d: GltfDocument, group: str | None) -> Mesh:
@@ -145,22 +99,26 @@ def _read_document(d: GltfDocument, group: str | None) -> Mesh:
                       "compression")
     if not d.doc.get("meshes"):
         raise d.error("no meshes in this glTF file")
-    instances, names = _named_instances(d, group)
+    instances, names = named_instances(d, group)
+    check_instanced_faces(d, instances)
     all_v, all_f, all_uv, all_g = [], [], [], []
     offset = 0
     any_uv = False
     degenerate = 0
-    for gi, (m, matrix, _) in enumerate(instances):
-        got = _instance_geometry(d, m, matrix, names[gi])
-        if got is None:
+    geometry: dict = {}  # one read and weld per mesh, however many times the scene places it
+    for run in _runs(instances):  # consecutive instances of one mesh are placed in one vectorized step
+        m = instances[run[0]][0]
+        if repr(m) not in geometry:
+            geometry[repr(m)] = _mesh_geometry(d, m, names[run[0]])
+        if geometry[repr(m)] is None:
             continue
-        verts, faces, corner, has_uv, dropped = got
+        verts, faces, corner, has_uv, dropped = _place(geometry[repr(m)], [instances[i][1] for i in run])
         any_uv |= has_uv
-        degenerate += dropped
+        degenerate += dropped * len(run)
         all_v.append(verts)
         all_f.append(faces + offset)
         all_uv.append(corner)
-        all_g.append(np.full(len(faces), gi, dtype=np.int32))
+        all_g.append(np.repeat(np.asarray(run, dtype=np.int32), len(faces) // len(run)))
         offset += len(verts)
 
     if degenerate:
@@ -183,48 +141,34 @@ def _read_document(d: GltfDocument, group: str | None) -> Mesh:
                 metadata={"n_polygons": len(faces), "gltf_meshes": tuple(names)})
 
 
-def _named_instances(d: GltfDocument, group: str | None) -> tuple[list, list[str]]:
-    """The mesh instances (see :func:`_mesh_instances`) and their unique group names (repeats get ``#2``, ``#3``
-    ...), only those whose name or mesh name is ``group`` when it is given."""
-    instances = _mesh_instances(d)
-    names: list[str] = []
-    for m, matrix, name in instances:
-        base, k = name, 2
-        while name in names:
-            name, k = f"{base}#{k}", k + 1
-        names.append(name)
-    if group is not None:
-        mesh_names = [str(d.item("meshes", m).get("name")) for m, _, _ in instances]
-        keep = [i for i in range(len(instances)) if names[i] == group or mesh_names[i] == group]
-        if not keep:
-            raise d.error(f"no mesh or node named {group!r}; meshes are: {', '.join(names[:20])}")
-        instances = [instances[i] for i in keep]
-        names = [names[i] for i in keep]
-    return instances, names
-
-
-def _instance_geometry(d: GltfDocument, m, matrix: np.ndarray, name: str):
-    """One placed mesh instance, welded: ``(vertices (n,3) in world space, faces (F,3), corner UVs (F,3,2) with NaN
-    for faces of primitives without TEXCOORD_0, whether any face has UVs, degenerate faces dropped)``, or None
-    when the mesh has no triangle primitive."""
-    prims = d.item("meshes", m).get("primitives") or []
+def _mesh_geometry(d: GltfDocument, m, name: str):
+    """One mesh in its own coordinates, welded: ``(vertices (n,3), faces (F,3), corner UVs (F,3,2) with NaN for
+    faces of primitives without TEXCOORD_0, whether any face has UVs, degenerate faces dropped)``, or None when
+    the mesh has no triangle primitive."""
+    prims = mesh_item(d, m).get("primitives") or []
     pos_parts, tri_parts, uv_parts = [], [], []
+    bases: dict = {}  # POSITION accessor -> its first vertex: primitives sharing positions share vertices
     base = 0
     for k, prim in enumerate(prims):
+        if not isinstance(prim, dict):
+            raise d.error(f"mesh {brief(m)} primitive {k} is not a JSON object")
         got = _primitive_triangles(d, m, k, prim)
         if got is None:
             continue
         pos, tris, uv = got
-        pos_parts.append(pos)
-        tri_parts.append(tris + base)
+        key = repr((prim.get("attributes") or {}).get("POSITION"))
+        if key not in bases:
+            bases[key] = base
+            pos_parts.append(pos)
+            base += len(pos)
+        tri_parts.append(tris + bases[key])
         uv_parts.append(None if uv is None else uv[tris])
-        base += len(pos)
     if not tri_parts:
         return None
     pos = np.concatenate(pos_parts)
     tris = np.concatenate(tri_parts)
     if not np.isfinite(pos).all():
-        raise d.error(f"mesh {name!r}: {int((~np.isfinite(pos).all(axis=1)).sum())} vertex position(s) "
+        raise d.error(f"mesh {brief(name)}: {int((~np.isfinite(pos).all(axis=1)).sum())} vertex position(s) "
                       "are NaN or infinite")
     welded, index = weld_positions(pos)
     faces = index[tris]
@@ -241,9 +185,32 @@ def _instance_geometry(d: GltfDocument, m, matrix: np.ndarray, name: str):
     ok = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
     faces, corner = faces[ok], corner[ok]
     used, faces = np.unique(faces, return_inverse=True)
-    faces = faces.reshape(-1, 3)
-    verts = welded[used] @ matrix[:3, :3].T + matrix[:3, 3]
-    if np.linalg.det(matrix[:3, :3]) < 0:  # a mirroring transform reverses the winding
-        faces = faces[:, [0, 2, 1]]
-        corner = corner[:, [0, 2, 1]]
-    return verts, faces, corner, any_uv, int((~ok).sum())
+    return welded[used], faces.reshape(-1, 3), corner, any_uv, int((~ok).sum())
+
+
+def _runs(instances) -> list[list[int]]:
+    """Indices of ``instances`` in runs of consecutive instances of the same mesh."""
+    runs: list[list[int]] = []
+    for i, (m, _, _) in enumerate(instances):
+        if runs and repr(instances[runs[-1][0]][0]) == repr(m):
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    return runs
+
+
+def _place(geometry, matrices: list[np.ndarray]):
+    """A mesh's geometry (:func:`_mesh_geometry`) placed once by each of ``matrices``: ``(world-space vertices,
+    faces, corner UVs, any UVs, degenerate triangles per instance)``, instance after instance, the faces and
+    corner UVs re-wound where a transform mirrors."""
+    local, faces, corner, any_uv, dropped = geometry
+    mats = np.stack(matrices)
+    k, n = len(mats), len(local)
+    verts = np.einsum("kij,nj->kni", mats[:, :3, :3], local) + mats[:, None, :3, 3]
+    mirrored = np.linalg.det(mats[:, :3, :3]) < 0  # a mirroring transform reverses the winding
+    all_faces = np.repeat(faces[None], k, axis=0)
+    all_corner = np.repeat(corner[None], k, axis=0)
+    all_faces[mirrored] = all_faces[mirrored][:, :, [0, 2, 1]]
+    all_corner[mirrored] = all_corner[mirrored][:, :, [0, 2, 1]]
+    all_faces += (np.arange(k) * n)[:, None, None]
+    return verts.reshape(-1, 3), all_faces.reshape(-1, 3), all_corner.reshape(-1, 3, 2), any_uv, dropped

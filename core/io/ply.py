@@ -18,6 +18,7 @@ from core.mesh import Mesh
 from core.io.atomic import atomic_write_bytes
 from core.io.files import read_mesh_bytes
 from core.io.polygons import triangulate_polygons, weld_positions
+from core.limits import brief
 
 _TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2", "ushort": "u2",
@@ -59,22 +60,24 @@ def _parse_header(path: Path, raw: bytes) -> tuple[str, list[_Element], int]:
             if parts[0] == "format":
                 fmt = parts[1]
                 if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
-                    raise MeshError(path, f"header line {lineno}: unknown PLY format {fmt!r}")
+                    raise MeshError(path, f"header line {lineno}: unknown PLY format {brief(fmt)}")
             elif parts[0] == "element":
                 count = int(parts[2])
-                if count < 0:
+                if not 0 <= count < 1 << 40:
                     raise ValueError
                 elements.append(_Element(parts[1], count))
             elif parts[0] == "property":
                 if not elements:
                     raise MeshError(path, f"header line {lineno}: property before any element")
+                if elements[-1].prop(parts[-1]) is not None:
+                    raise MeshError(path, f"header line {lineno}: property {brief(parts[-1])} given twice")
                 if parts[1] == "list":
                     if parts[2] not in _TYPES or parts[3] not in _TYPES:
-                        raise MeshError(path, f"header line {lineno}: unknown PLY type in {line.strip()!r}")
+                        raise MeshError(path, f"header line {lineno}: unknown PLY type in {brief(line.strip())}")
                     elements[-1].props.append((parts[4], _TYPES[parts[3]], _TYPES[parts[2]]))
                 else:
                     if parts[1] not in _TYPES:
-                        raise MeshError(path, f"header line {lineno}: unknown PLY type {parts[1]!r}")
+                        raise MeshError(path, f"header line {lineno}: unknown PLY type {brief(parts[1])}")
                     elements[-1].props.append((parts[2], _TYPES[parts[1]], None))
             else:
                 raise MeshError(path, f"header line {lineno}: unexpected {line.strip()[:40]!r}")
@@ -96,11 +99,11 @@ def _read_ascii(path: Path, text: str, elements: list[_Element]) -> dict:
         if not has_list:
             n = len(el.props) * el.count
             if pos + n > len(tokens):
-                raise MeshError(path, f"truncated PLY data: element {el.name!r} needs {el.count} rows")
+                raise MeshError(path, f"truncated PLY data: element {brief(el.name)} needs {el.count} rows")
             try:
                 table = np.asarray(tokens[pos:pos + n], dtype=np.float64).reshape(el.count, len(el.props))
             except ValueError:
-                raise MeshError(path, f"malformed number in element {el.name!r}") from None
+                raise MeshError(path, f"malformed number in element {brief(el.name)}") from None
             pos += n
             out[el.name] = {p[0]: table[:, k] for k, p in enumerate(el.props)}
             continue
@@ -120,9 +123,9 @@ def _read_ascii(path: Path, text: str, elements: list[_Element]) -> dict:
                         cols[name].append(float(tokens[pos]))
                         pos += 1
         except IndexError:
-            raise MeshError(path, f"truncated PLY data in element {el.name!r}") from None
+            raise MeshError(path, f"truncated PLY data in element {brief(el.name)}") from None
         except ValueError:
-            raise MeshError(path, f"malformed number in element {el.name!r} near token {pos}") from None
+            raise MeshError(path, f"malformed number in element {brief(el.name)} near token {pos}") from None
         out[el.name] = cols
     return out
 
@@ -136,7 +139,7 @@ def _read_binary(path: Path, data: bytes, elements: list[_Element], endian: str)
             dtype = np.dtype(scalar)
             need = dtype.itemsize * el.count
             if pos + need > len(data):
-                raise MeshError(path, f"truncated PLY data: element {el.name!r} needs {need} bytes, "
+                raise MeshError(path, f"truncated PLY data: element {brief(el.name)} needs {need} bytes, "
                                       f"{max(len(data) - pos, 0)} left")
             table = np.frombuffer(data, dtype=dtype, count=el.count, offset=pos)
             pos += need
@@ -160,7 +163,7 @@ def _read_binary_lists(path: Path, data: bytes, pos: int, el: _Element, endian: 
                 probe += np.dtype(vt).itemsize
     except ValueError:
         if el.count:
-            raise MeshError(path, f"truncated PLY data in element {el.name!r}") from None
+            raise MeshError(path, f"truncated PLY data in element {brief(el.name)}") from None
     if el.count:
         fields, li = [], 0
         for name, vt, lt in el.props:
@@ -193,7 +196,7 @@ def _read_binary_lists(path: Path, data: bytes, pos: int, el: _Element, endian: 
                     cols[name].append(float(np.frombuffer(data, endian + vt, 1, pos)[0]))
                     pos += np.dtype(vt).itemsize
     except ValueError:
-        raise MeshError(path, f"truncated PLY data in element {el.name!r}") from None
+        raise MeshError(path, f"truncated PLY data in element {brief(el.name)}") from None
     return cols, pos
 
 
@@ -250,13 +253,23 @@ def read_ply(path: str | Path) -> Mesh:
         if uv_names is not None:
             texcoords = np.column_stack([np.asarray(vx[n], dtype=np.float64) for n in uv_names])
             polys_t = [list(p) for p in polys]
-            if not np.isfinite(positions).all():
-                raise MeshError(path, f"{int((~np.isfinite(positions).all(axis=1)).sum())} vertex position(s) "
-                                      "are NaN or infinite")
             # Per-vertex UVs: the exporter split vertices at seams; weld them back so the surface is connected.
-            positions, index = weld_positions(positions)
+            positions, index = weld_positions(_weldable(path, positions))
             polys = [index[p].tolist() for p in polys]
     return triangulate_polygons(path, positions, texcoords, polys, polys_t, [0] * len(polys), ["default"])
+
+
+def _weldable(path: Path, positions: np.ndarray) -> np.ndarray:
+    """``positions`` when welding them is defined: finite, and spanning a finite box (double-precision files can
+    hold coordinates near 1e308, whose extent overflows)."""
+    if not np.isfinite(positions).all():
+        raise MeshError(path, f"{int((~np.isfinite(positions).all(axis=1)).sum())} vertex position(s) "
+                              "are NaN or infinite")
+    with np.errstate(over="ignore", invalid="ignore"):
+        extent = float(np.linalg.norm(np.ptp(positions, axis=0))) if len(positions) else 0.0
+    if not np.isfinite(extent) or extent > 1e150:
+        raise MeshError(path, "vertex positions are too large (their bounding box is beyond 1e150)")
+    return positions
 
 
 def _triangles_mesh(path: Path, positions: np.ndarray, faces: np.ndarray, table: dict, face_el: _Element,
@@ -280,10 +293,7 @@ def _triangles_mesh(path: Path, positions: np.ndarray, faces: np.ndarray, table:
         if uv_names is not None:
             uv = np.column_stack([np.asarray(vx[n], dtype=np.float64) for n in uv_names])
             corner_uvs = uv[faces]
-            if not np.isfinite(positions).all():
-                raise MeshError(path, f"{int((~np.isfinite(positions).all(axis=1)).sum())} vertex position(s) "
-                                      "are NaN or infinite")
-            positions, index = weld_positions(positions)
+            positions, index = weld_positions(_weldable(path, positions))
             faces = index[faces]
     ok = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
     if not ok.any():

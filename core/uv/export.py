@@ -1,8 +1,11 @@
 """Writing a finished UV map: OBJ with ``vt`` (``f v/vt``), glTF/GLB with ``TEXCOORD_0``, and the JSON report.
 
-The OBJ keeps the mesh's vertices and faces (triangles) and welds face corners into one ``vt`` entry exactly when
-they share a vertex and a UV value, so the map is split exactly at the seams: loading the file back with
-``core.io.load_mesh`` gives the same seams (``UnwrapResult.seams_used``) and the same shells.
+The OBJ keeps the mesh's vertices and the artist's polygons: the quads and n-gons the reader split are written back
+as they were, with the new UVs (``triangulate=True``, ``graphseam unwrap --triangulate``, writes the triangles
+instead; a polygon whose triangles disagree on a corner's UV is always written as its triangles). Face corners
+share one ``vt`` entry exactly when they share a vertex and a UV value, so the map is split exactly at the seams:
+loading the file back with ``core.io.load_mesh`` gives the same polygons, the same seams
+(``UnwrapResult.seams_used``) and the same shells. glTF has triangles only, so it always gets the triangles.
 """
 
 from __future__ import annotations
@@ -28,9 +31,10 @@ def check_export_path(path: str | Path) -> Path:
     return path
 
 
-def export_uv_map(path: str | Path, mesh: Mesh, result) -> None:
+def export_uv_map(path: str | Path, mesh: Mesh, result, triangulate: bool = False) -> None:
     """Write ``mesh`` with ``result.corner_uvs`` (an :class:`~core.uv.unwrap.UnwrapResult`) to ``path`` atomically;
-    the suffix picks the format (``.obj``, ``.glb``, ``.gltf``)."""
+    the suffix picks the format (``.obj``, ``.glb``, ``.gltf``). An OBJ keeps the mesh's polygons unless
+    ``triangulate``; glTF is always triangles."""
     path = Path(path)
     corner_uvs = np.asarray(result.corner_uvs, dtype=np.float64)
     if corner_uvs.shape != (mesh.n_faces, 3, 2):
@@ -40,7 +44,7 @@ def export_uv_map(path: str | Path, mesh: Mesh, result) -> None:
     suffix = path.suffix.lower()
     if suffix == ".obj":
         from core.io.obj import write_obj
-        write_obj(path, mesh, corner_uvs)
+        write_obj(path, mesh, corner_uvs, polygons=not triangulate)
     elif suffix in (".glb", ".gltf"):
         from core.io.gltf import write_gltf
         write_gltf(path, mesh, corner_uvs)

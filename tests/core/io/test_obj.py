@@ -135,3 +135,83 @@ def test_makehuman_body_counts(mh_body):
     # Every diagonal joins opposite corners of one quad: its two faces are that quad's two triangles.
     diag = mh_body.edges[mh_body.diagonal_edges]
     assert (edge_ids(mh_body, diag) >= 0).all() and (mh_body.topology.edge_face_count[mh_body.diagonal_edges] == 2).all()
+
+
+# --- OBJ as real exporters write it ------------------------------------------------------------------------------
+
+CLEAN = ("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n"
+         "g side\nf 1/1/1 2/2/1 3/3/1 4/4/1\n")
+HOSTILE = ("\ufeff# exported by SomeTool\r\n"
+           "mtllib scene.mtl # materials\r\n"
+           "o thing # object\r\n"
+           "v 0 0 0 # origin\r\n"
+           "  v 1 0 0\r\n"
+           "\tv 1 1 \\\r\n"
+           "   0\r\n"
+           "v 0 1 0#no space\r\n"
+           "vt 0 0 # uv\r\nvt 1 0\r\nvt 1 1\r\nvt 0 1\r\n"
+           "vn 0 0 1 # normal\r\n"
+           "g side # group\r\n"
+           "usemtl skin # material\r\n"
+           "s off # smoothing\r\n"
+           "f 1/1/1 2/2/1 \\\r\n"
+           "  3/3/1 4/4/1 # a quad\r\n")
+
+
+def test_bom_continuations_and_trailing_comments_are_obj(tmp_path):
+    (tmp_path / "clean.obj").write_text(CLEAN)
+    (tmp_path / "hostile.obj").write_bytes(HOSTILE.encode("utf-8"))
+    clean, hostile = read_obj(tmp_path / "clean.obj"), read_obj(tmp_path / "hostile.obj")
+    assert hostile.faces.tolist() == clean.faces.tolist()
+    np.testing.assert_allclose(hostile.vertices, clean.vertices)
+    np.testing.assert_allclose(hostile.corner_uvs, clean.corner_uvs)
+    # `o` names a group until the first `g`: both are listed, the face is in `side`.
+    assert hostile.group_names == ("thing", "side") and hostile.metadata["n_polygons"] == 1
+    assert [hostile.group_names[g] for g in hostile.face_group] == ["side", "side"]
+
+
+def test_errors_after_a_continuation_name_the_physical_line(tmp_path):
+    path = tmp_path / "cont.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nf 1 2 \\\n 3\nv 0 1 0 # late\nf 1 2 \\\n  9\n")
+    with pytest.raises(MeshError, match=r"cont\.obj: line 3: vertex index 3 out of range \(the file has 2 so far\)"):
+        read_obj(path)
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \\\n 3\nf 1 2 \\\n  9\n")
+    with pytest.raises(MeshError, match=r"cont\.obj: line 6: vertex index 9 out of range"):
+        read_obj(path)
+
+
+@pytest.mark.parametrize("body,fragment", [
+    ("f 1 2 " + "9" * 5000, "line 4: vertex index '999999999999999999999999'... (5000 characters) out of range"),
+    ("f 1 2 -" + "9" * 5000, "line 4: vertex index '-99999999999999999999999'... (5001 characters) out of range"),
+    ("f 1 2 " + "9" * 3000 + "x", "line 4: bad vertex index '999999999999999999999999'... (3001 characters)"),
+    ("vt 0 0\nf 1/1 2/1 3/" + "7" * 4000, "line 5: texture coordinate index '777777777777777777777777'..."),
+    ("f 1 2 3\n" + "q" * 5000, "line 5: not OBJ syntax ('qqqq"),
+    ("v 0 0 " + "a" * 5000, "line 4: malformed vertex 'v 0 0 aaaa"),
+])
+def test_hostile_tokens_give_short_errors(tmp_path, body, fragment):
+    path = tmp_path / "hostile.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n" + body + "\n")
+    with pytest.raises(MeshError) as info:
+        read_obj(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: ") and fragment in message, message
+    assert len(message) < len(str(path)) + 130, message
+
+
+def test_unknown_group_message_stays_short(tmp_path):
+    path = tmp_path / "groups.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n" + "".join(f"g {'n' * 300}{i}\nf 1 2 3\n" for i in range(30)))
+    with pytest.raises(MeshError, match=r"no group named 'x") as info:
+        load_mesh(path, group="x" * 1000)
+    assert len(str(info.value)) < 1200
+
+
+def test_huge_index_costs_no_memory_or_time(tmp_path):
+    import time
+
+    path = tmp_path / "huge.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n" + "f 1 2 3\n" * 1000 + "f 1 2 999999999999\n")
+    start = time.perf_counter()
+    with pytest.raises(MeshError, match=r"line 1004: vertex index 999999999999 out of range"):
+        read_obj(path)
+    assert time.perf_counter() - start < 2.0

@@ -76,3 +76,73 @@ def test_property_export_reload_same_seams_and_no_flips(tmp_path_factory, seed, 
     assert np.array_equal(back.uv_seams, r.seams_used)
     from core.uv.distortion import face_distortion
     assert not face_distortion(back, back.corner_uvs, shell_labels(back, back.uv_seams)[1])["flipped"].any()
+
+
+# --- the artist's polygons -----------------------------------------------------------------------------------------
+
+def _polygon_file(tmp_path):
+    from tests.core.io.test_obj_polygons import grid_polygons, obj
+
+    positions, polygons, corners, uvs = grid_polygons(4)
+    path = tmp_path / "grid.obj"
+    path.write_text(obj(positions, corners, uvs))
+    return path, polygons
+
+
+def _face_sizes(path) -> list[int]:
+    return sorted(len(line.split()) - 1 for line in path.read_text().splitlines() if line.startswith("f "))
+
+
+def test_obj_export_keeps_quads_and_ngons(tmp_path):
+    from core.io.polygons import mesh_polygons
+
+    path, polygons = _polygon_file(tmp_path)
+    mesh = load_mesh(path)
+    r = unwrap(mesh, mesh.uv_seams, UnwrapOptions(quality="preview"))
+    assert r.report["flips"] == 0 and r.report["shells"] == 2
+    assert not (r.seams_used & mesh.diagonal_edges).any()
+    export_uv_map(tmp_path / "out.obj", mesh, r)
+    assert _face_sizes(tmp_path / "out.obj") == sorted(len(p) for p in polygons)
+    back = load_mesh(tmp_path / "out.obj")
+    assert np.array_equal(back.faces, mesh.faces)
+    assert [c.tolist() for c in np.split(*mesh_polygons(back)[1:])] == \
+        [c.tolist() for c in np.split(*mesh_polygons(mesh)[1:])]
+    assert np.array_equal(back.uv_seams, r.seams_used)
+    assert shell_labels(back, back.uv_seams)[0] == r.report["shells"]
+    # --triangulate and glTF: triangles.
+    export_uv_map(tmp_path / "tri.obj", mesh, r, triangulate=True)
+    assert _face_sizes(tmp_path / "tri.obj") == [3] * mesh.n_faces
+    export_uv_map(tmp_path / "out.glb", mesh, r)
+    assert load_mesh(tmp_path / "out.glb").n_faces == mesh.n_faces
+
+
+def test_cli_unwrap_triangulate_flag(tmp_path):
+    from core.cli import main
+
+    path, polygons = _polygon_file(tmp_path)
+    assert main(["--quiet", "unwrap", str(path), "--from-uv", "--quality", "preview",
+                 "--out", str(tmp_path / "poly.obj")]) == 0
+    assert main(["--quiet", "unwrap", str(path), "--from-uv", "--quality", "preview", "--triangulate",
+                 "--out", str(tmp_path / "tri.obj"), "--report", str(tmp_path / "r.json")]) == 0
+    assert _face_sizes(tmp_path / "poly.obj") == sorted(len(p) for p in polygons)
+    assert set(_face_sizes(tmp_path / "tri.obj")) == {3}
+    assert json.loads((tmp_path / "r.json").read_text())["shells"] == 2
+
+
+@pytest.mark.data
+def test_female_generic_unwrap_export_keeps_the_quads(tmp_path):
+    from core.io.polygons import mesh_polygons
+    from tests.conftest import require_data
+
+    mesh = load_mesh(require_data("makehuman", "proxymeshes", "female_generic.obj"))
+    r = unwrap(mesh, mesh.uv_seams, UnwrapOptions(quality="preview"))
+    export_uv_map(tmp_path / "female.obj", mesh, r)
+    back = load_mesh(tmp_path / "female.obj")
+    sizes = np.diff(mesh_polygons(back)[2])
+    # A quad stays a quad unless the unwrap cut its diagonal (then its two triangles are written, so the map is
+    # exactly the unwrap's).
+    cut_quads = int((r.seams_used & mesh.diagonal_edges).sum())
+    assert int((sizes == 4).sum()) == 13866 - cut_quads and int((sizes == 3).sum()) == 2 * cut_quads
+    assert np.array_equal(back.faces, mesh.faces)
+    assert np.array_equal(back.uv_seams, r.seams_used)
+    assert shell_labels(back, back.uv_seams)[0] == r.report["shells"]
