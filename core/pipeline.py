@@ -160,15 +160,14 @@ def write_report(path: str | Path, figures: dict) -> None:
 
 
 def write_outputs(mesh: Mesh, result: UnwrapResult, out: str | Path | None = None,
-                  report_path: str | Path | None = None, figures: dict | None = None) -> None:
-    """The export stage: the UV map to ``out`` (format by suffix) and ``figures`` to ``report_path``. Both are
-    checked for a usable suffix before either is written, so a failing report does not follow a written mesh
-    because of its name."""
+                  report_path: str | Path | None = None, figures: dict | None = None,
+                  triangulate: bool = False) -> None:
+    """The export stage: the UV map to ``out`` (format by suffix; an OBJ keeps the input's polygons unless
+    ``triangulate``) and ``figures`` to ``report_path``. The export path is checked before anything is written."""
     from core.uv.export import check_export_path, export_uv_map
 
     if out is not None:
         check_export_path(out)
-    if out is not None:
-        export_uv_map(out, mesh, result)
+        export_uv_map(out, mesh, result, triangulate=triangulate)
     if report_path is not None:
         write_report(report_path, figures if figures is not None else json_ready(result.report))

@@ -17,5 +17,8 @@ if [ -n "$missing" ] && command -v apt-get >/dev/null; then
 fi
 
 $PY -m pip install -q --disable-pip-version-check "torch==2.13.0" 2>&1 | grep -v "Running pip as the 'root'" || true
-$PY -m pip install -q --disable-pip-version-check -e ".[gui,test]" 2>&1 | grep -v "Running pip as the 'root'" || true
+$PY -m pip install -q --disable-pip-version-check -e ".[gui,test,batch]" 2>&1 | grep -v "Running pip as the 'root'" || true
 $PY -c "import torch, torch_geometric, igl, PySide6, pyvistaqt" || { echo "install failed" >&2; exit 1; }
+
+# The Blender add-on's tests drive Blender as a Python module (bpy, numpy<2) in its own venv, .venv-blender/.
+bash scripts/blender_env.sh >/dev/null || echo "warning: the bpy venv for tests/blender could not be created" >&2

@@ -14,6 +14,8 @@ from core.errors import GraphSeamError
 
 COMMAND_MODULES = ("info", "family", "train", "predict", "evaluate", "tune", "unwrap", "augment", "decimate",
                    "demo", "dataset")
+COMMAND_MODULES += ("blender", "blender_addon")  # the Blender add-on's protocol and its zip (docs/blender.md)
+COMMAND_MODULES += ("batch",)  # a whole library on Ray, resumable (docs/batch.md)
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
@@ -25,7 +27,35 @@ def build_parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]
     return parser, sub
 
 
+TOGETHER = ("unwrap",)
+"""Commands whose files (the UV map and its --report) are written together or not at all
+(``core.io.atomic.write_together``)."""
+MAX_MESSAGE = 1000
+
+
+def error_line(command: str, message) -> str:
+    """The one line a failed command prints: ``graphseam <command>: error: <message>`` (whitespace folded, cut to
+    :data:`MAX_MESSAGE` characters, so a message can never spread over several lines or echo a whole file)."""
+    from core.limits import brief_text
+
+    return f"graphseam {command}: error: {brief_text(message, MAX_MESSAGE)}"
+
+
+def _run_command(args) -> int:
+    from contextlib import nullcontext
+
+    from core.io.atomic import write_together
+    from core.limits import check_flags
+
+    check_flags(args)
+    with write_together() if args.command in TOGETHER else nullcontext():
+        return int(args.func(args) or 0)
+
+
 def run(parser: argparse.ArgumentParser, argv=None) -> int:
+    """Parse ``argv`` and run the command. Every failure the user can act on is one line on stderr and exit
+    status 2: a :class:`GraphSeamError` (bad input, a write that failed), an ``OSError`` no reader or writer
+    turned into one, memory running out or input nested too deeply; Ctrl-C is exit 130."""
     args = parser.parse_args(argv)
     with warnings.catch_warnings():
         if args.quiet:
@@ -34,13 +64,21 @@ def run(parser: argparse.ArgumentParser, argv=None) -> int:
             warnings.simplefilter("always")
             warnings.formatwarning = lambda msg, cat, *a, **k: f"warning: {msg}\n"
         try:
-            return int(args.func(args) or 0)
+            return _run_command(args)
         except GraphSeamError as exc:
-            print(f"graphseam {args.command}: error: {exc}", file=sys.stderr)
-            return 2
+            message = str(exc)
+        except OSError as exc:
+            where = f"{exc.filename}: " if exc.filename else ""
+            message = f"{where}{exc.strerror or exc}"
+        except MemoryError:
+            message = "out of memory (the input is too large for this machine)"
+        except RecursionError:
+            message = "the input is nested too deeply"
         except KeyboardInterrupt:
             print(f"graphseam {args.command}: interrupted", file=sys.stderr)
             return 130
+    print(error_line(args.command, message), file=sys.stderr)
+    return 2
 
 
 def main(argv=None) -> int:

@@ -44,7 +44,7 @@ def evaluation_report(model, pairs, threshold: float = 0.5, progress=None, order
 
 
 def run(args) -> int:
-    from core.learn.checkpoint import load_model
+    from core.learn.infer import load_inference_model as load_model
 
     model = load_model(args.model)
     with ProgressBar(enabled=False if args.quiet else None) as bar:

@@ -29,7 +29,7 @@ def write_probabilities(path, edges: np.ndarray, probabilities: np.ndarray) -> N
 
 
 def run(args) -> int:
-    from core.learn.checkpoint import load_model
+    from core.learn.infer import load_inference_model as load_model
     from core.learn.predict import predict
 
     model = load_model(args.model)

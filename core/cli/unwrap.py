@@ -41,6 +41,9 @@ def register(sub) -> None:
                    help="with --model: average it over this many endpoint orders (2 = both orders of every edge; "
                         "default 1; costs that many predictions)")
     p.add_argument("--out", required=True, help="output .obj or .glb/.gltf")
+    p.add_argument("--triangulate", action="store_true",
+                   help="write an OBJ's faces as triangles (default: the input's quads and n-gons, with the new UVs; "
+                        "glTF is always triangles)")
     p.add_argument("--report", help="write every figure to this JSON file")
     p.set_defaults(func=run)
 
@@ -119,7 +122,7 @@ def run(args) -> int:
                           orders=args.orders)
     labels = None if args.from_uv else pipeline.own_labels(mesh)
     figures = result.report(labels=labels)
-    pipeline.write_outputs(mesh, result.unwrap, out, args.report, figures)
+    pipeline.write_outputs(mesh, result.unwrap, out, args.report, figures, triangulate=args.triangulate)
     settings_from = ""
     if result.params is not None:
         settings_from = ("; post-processing: the model's tuned settings" if carried_params(model) else

@@ -10,7 +10,10 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 
+from core.jsonsafe import JsonProblem, parse as parse_json
+
 from core.errors import GraphSeamError
+from core.limits import MODEL_RANGES, TRAIN_RANGES, brief, brief_text, check_fields
 from core.versioned import from_versioned_dict, to_versioned_dict
 
 SCHEMA_VERSION = 1
@@ -39,8 +42,12 @@ class _JsonMixin:
 
     @classmethod
     def from_json(cls, text: str | dict):
-        data = json.loads(text) if isinstance(text, str) else text
-        return cls.from_dict(data)
+        if isinstance(text, str):
+            try:
+                text = parse_json(text)
+            except JsonProblem as exc:
+                raise ConfigError(f"{cls.__name__}: {exc}") from None
+        return cls.from_dict(text)
 
     @classmethod
     def from_dict(cls, data: dict):
@@ -59,8 +66,12 @@ class FeatureConfig(_JsonMixin):
     edge: tuple[str, ...] = ()
 
     def __post_init__(self):
-        object.__setattr__(self, "vertex", tuple(self.vertex))
-        object.__setattr__(self, "edge", tuple(self.edge))
+        for name in ("vertex", "edge"):
+            value = getattr(self, name)
+            if not isinstance(value, (list, tuple)) or len(value) > 64 or \
+                    not all(isinstance(n, str) and len(n) <= 64 for n in value):
+                raise ConfigError(f"{name} must be a list of feature names, got {brief(value)}")
+            object.__setattr__(self, name, tuple(value))
         from core.learn.features import check_feature_names
         check_feature_names(self.vertex, self.edge)
 
@@ -87,10 +98,11 @@ class ModelConfig(_JsonMixin):
     gin_mlp_layers: int = 2
 
     def __post_init__(self):
-        if self.arch not in ARCHITECTURES:
-            raise ConfigError(f"unknown architecture {self.arch!r}; choose one of {', '.join(ARCHITECTURES)}")
-        if self.dual not in DUAL_KINDS:
-            raise ConfigError(f"unknown dual graph {self.dual!r}; choose one of {', '.join(DUAL_KINDS)}")
+        check_fields(self.__dict__, MODEL_RANGES, error=ConfigError)
+        if not isinstance(self.arch, str) or self.arch not in ARCHITECTURES:
+            raise ConfigError(f"unknown architecture {brief(self.arch)}; choose one of {', '.join(ARCHITECTURES)}")
+        if not isinstance(self.dual, str) or self.dual not in DUAL_KINDS:
+            raise ConfigError(f"unknown dual graph {brief(self.dual)}; choose one of {', '.join(DUAL_KINDS)}")
         if self.hidden < 1 or self.layers < 1:
             raise ConfigError(f"hidden and layers must be positive, got hidden={self.hidden} layers={self.layers}")
         if not 0.0 <= self.dropout < 1.0 or not 0.0 <= self.attention_dropout < 1.0:
@@ -133,13 +145,95 @@ class TrainConfig(_JsonMixin):
             object.__setattr__(self, "features", FeatureConfig.from_dict(self.features))
         if isinstance(self.model, dict):
             object.__setattr__(self, "model", ModelConfig.from_dict(self.model))
+        if not isinstance(self.features, FeatureConfig) or not isinstance(self.model, ModelConfig):
+            raise ConfigError("features and model must be JSON objects")
+        check_fields(self.__dict__, TRAIN_RANGES, error=ConfigError)
         if self.max_epochs < 1 or self.patience < 1 or self.batch_meshes < 1:
             raise ConfigError("max_epochs, patience and batch_meshes must be positive")
         if self.lr <= 0 or self.seam_weight <= 0:
             raise ConfigError(f"lr and seam_weight must be positive, got lr={self.lr} seam_weight={self.seam_weight}")
         if not 0.0 < self.threshold < 1.0:
             raise ConfigError(f"threshold must lie in (0, 1), got {self.threshold}")
-        if self.lr_schedule not in LR_SCHEDULES:
-            raise ConfigError(f"unknown lr_schedule {self.lr_schedule!r}; choose one of {', '.join(LR_SCHEDULES)}")
-        if self.select_by not in SELECT_BY:
-            raise ConfigError(f"unknown select_by {self.select_by!r}; choose one of {', '.join(SELECT_BY)}")
+        if not isinstance(self.lr_schedule, str) or self.lr_schedule not in LR_SCHEDULES:
+            raise ConfigError(f"unknown lr_schedule {brief(self.lr_schedule)}; choose one of "
+                              f"{', '.join(LR_SCHEDULES)}")
+        if not isinstance(self.select_by, str) or self.select_by not in SELECT_BY:
+            raise ConfigError(f"unknown select_by {brief(self.select_by)}; choose one of {', '.join(SELECT_BY)}")
+
+
+MODEL_FORMAT = "graphseam-model"
+"""``model.json``'s ``format``."""
+POSTPROCESS_KEY = "postprocess"
+"""Where a model's metadata carries its post-processing settings (``core.seams.tuning.METADATA_KEY``)."""
+POSTPROCESS_SCHEMA_VERSION = 1
+"""The version of those settings (``core.seams.postprocess.POSTPROCESS_SCHEMA_VERSION``; learn does not import
+seams, tests/core/hostile/test_model_folders.py checks they agree)."""
+MAX_MODEL_JSON_BYTES = 64 << 20
+
+
+def read_model_document(model_dir) -> tuple[FeatureConfig, ModelConfig, int, dict]:
+    """``(features, model config, input width, metadata)`` of a model folder's ``model.json``, checked against the
+    schema before anything is built from it: the format and version, every setting of the network within its
+    range (:data:`core.limits.MODEL_RANGES`), the input width against the features, and the post-processing
+    settings the metadata may carry (:data:`core.limits.POSTPROCESS_RANGES`). Raises
+    :class:`~core.errors.ModelError` naming ``model.json`` (so the folder) and the field. Torch-free."""
+    from pathlib import Path
+
+    from core.errors import ModelError
+    from core.jsonsafe import read_json
+
+    config_path = Path(model_dir) / CONFIG_FILE
+    try:
+        document = read_json(config_path, max_bytes=MAX_MODEL_JSON_BYTES)
+    except OSError as exc:
+        raise ModelError(f"{config_path}: unreadable model config ({exc.strerror or type(exc).__name__})") from None
+    except JsonProblem as exc:
+        raise ModelError(f"{config_path}: unreadable model config ({exc})") from None
+    if not isinstance(document, dict) or document.get("format") != MODEL_FORMAT:
+        raise ModelError(f"{config_path}: not a GraphSeam model config (format must be {MODEL_FORMAT!r})")
+    version = document.get("schema_version")
+    if version != SCHEMA_VERSION or isinstance(version, bool):
+        raise ModelError(f"{config_path}: schema_version {brief(version)} is not supported (this GraphSeam reads "
+                         f"{SCHEMA_VERSION})")
+    try:
+        sections = {}
+        for key, cls, ranges in (("features", FeatureConfig, {}), ("model", ModelConfig, MODEL_RANGES)):
+            section = document.get(key)
+            if not isinstance(section, dict):
+                raise ConfigError(f"{key} must be a JSON object, got {brief(section)}")
+            check_fields(section, ranges, prefix=f"{key}.", error=ConfigError)
+            sections[key] = cls.from_dict(section)
+        in_dim = document.get("in_dim")
+        if not isinstance(in_dim, int) or isinstance(in_dim, bool) or not 1 <= in_dim <= 100_000:
+            raise ConfigError(f"in_dim must be a positive whole number up to 100000, got {brief(in_dim)}")
+        metadata = document.get("metadata") or {}
+        if not isinstance(metadata, dict):
+            raise ConfigError(f"metadata must be a JSON object, got {brief(metadata)}")
+        _check_carried_postprocess(metadata)
+    except GraphSeamError as exc:
+        raise ModelError(f"{config_path}: bad model config ({exc})") from None
+    from core.learn.features import feature_dim
+    if feature_dim(sections["features"]) != in_dim:
+        raise ModelError(f"{config_path}: in_dim {in_dim} does not match the features "
+                         f"({feature_dim(sections['features'])})")
+    return sections["features"], sections["model"], in_dim, dict(metadata)
+
+
+def _check_carried_postprocess(metadata: dict) -> None:
+    """The post-processing settings a model carries (``core.seams.tuning.carry``), when it carries any."""
+    if POSTPROCESS_KEY not in metadata:
+        return
+    entry = metadata[POSTPROCESS_KEY]
+    where = f"metadata.{POSTPROCESS_KEY}.params"
+    params = entry.get("params") if isinstance(entry, dict) else None
+    if not isinstance(params, dict):
+        raise ConfigError(f"{where} must be a JSON object, got {brief(params)}")
+    from core.limits import POSTPROCESS_RANGES
+
+    unknown = sorted(set(params) - set(POSTPROCESS_RANGES) - {"schema_version"})
+    if unknown:
+        raise ConfigError(f"{where}: unknown field(s) {brief_text(', '.join(unknown), 120)}")
+    if params.get("schema_version", POSTPROCESS_SCHEMA_VERSION) != POSTPROCESS_SCHEMA_VERSION:
+        raise ConfigError(f"{where}.schema_version {brief(params.get('schema_version'))} is not supported (this "
+                          f"GraphSeam reads {POSTPROCESS_SCHEMA_VERSION})")
+    check_fields(params, POSTPROCESS_RANGES, prefix=f"{where}.", error=ConfigError)

@@ -1,11 +1,18 @@
-"""Seam probabilities of a mesh from a trained :class:`~core.learn.models.SeamModel`."""
+"""Seam probabilities of a mesh from a trained :class:`~core.learn.models.SeamModel`.
+
+:func:`predict` is the one entry point, and picks the backend from the model's network: a
+:class:`~core.learn.models.numpy_network.NumpySeamNetwork` (what ``core.learn.infer.load_inference_model`` gives
+for the shipped architectures) runs in numpy and scipy.sparse and never imports torch; a torch ``SeamNetwork``
+(training, ``core.learn.checkpoint.load_model``, GAT and LSTM models) runs in torch. Both give the same
+probabilities to about 1e-6. This module imports torch only for a torch network.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import weakref
 
 import numpy as np
-import torch
 
 from core.learn.dual import DualGraph, dual_graph, edge_values
 from core.errors import GraphSeamError
@@ -14,16 +21,40 @@ from core.mesh import Mesh
 
 _GRAPH_CACHE: "weakref.WeakKeyDictionary[Mesh, dict]" = weakref.WeakKeyDictionary()
 
+NUMPY_THREADS = 1
+"""numpy's BLAS threads for a numpy network's forward pass unless ``predict(threads=)`` says otherwise: its
+products are small, so a second thread saves little on idle cores and, spinning while descheduled, costs 3-4 times
+the work on busy ones (``core.learn.blas_threads``; bench/results/startup.md)."""
 
-def prepare_graph(mesh: Mesh, features, model_config, seed: int | None = None,
-                  cache: bool = True, reverse: bool = False) -> tuple[torch.Tensor, torch.Tensor, DualGraph]:
-    """Network inputs of ``mesh``: ``(x (N, d) float32, edge_index (2, M) int64, DualGraph)``.
 
-    ``seed`` draws the line graph's endpoint orders (default: ``model_config.dual_seed``, what prediction uses);
-    ``reverse`` swaps them all (``core.learn.dual.line_graph``).
-    With ``cache`` the result is kept while the mesh object lives (meshes are immutable), so predicting the same
-    mesh again (e.g. after retraining with the same features) skips feature and graph construction.
-    """
+class PreparedGraph:
+    """A mesh's network inputs for one feature set and dual graph: ``x`` ``(N, d)`` float32 and the
+    :class:`DualGraph`, with the torch tensors and the numpy aggregation operators made from them on first use."""
+
+    def __init__(self, x: np.ndarray, dual: DualGraph):
+        self.x, self.dual = x, dual
+        self._torch = self._operators = None
+
+    def torch(self):
+        """``(x (N, d) float32, edge_index (2, M) int64, DualGraph)`` as torch tensors (sharing the arrays)."""
+        if self._torch is None:
+            import torch
+
+            self._torch = (torch.from_numpy(self.x), torch.from_numpy(self.dual.edge_index), self.dual)
+        return self._torch
+
+    def operators(self):
+        """The dual graph's :class:`~core.learn.models.numpy_network.GraphOperators`."""
+        if self._operators is None:
+            from core.learn.models.numpy_network import GraphOperators
+
+            self._operators = GraphOperators(self.dual.edge_index, self.dual.n_nodes)
+        return self._operators
+
+
+def prepared_graph(mesh: Mesh, features, model_config, seed: int | None = None, cache: bool = True,
+                   reverse: bool = False) -> PreparedGraph:
+    """The :class:`PreparedGraph` of ``mesh`` (arguments as :func:`prepare_graph`'s), torch-free."""
     seed = model_config.dual_seed if seed is None else seed
     line = model_config.dual == "line"
     key = (features, model_config.dual, seed if line else 0, bool(reverse) and line)
@@ -31,16 +62,29 @@ def prepare_graph(mesh: Mesh, features, model_config, seed: int | None = None,
     if per_mesh is not None and key in per_mesh:
         return per_mesh[key]
     dual = dual_graph(mesh, model_config.dual, seed, bool(reverse) and line)
-    x = torch.from_numpy(node_features(mesh, features, dual.endpoints, dual.node_edge))
-    edge_index = torch.from_numpy(dual.edge_index)
-    out = (x, edge_index, dual)
+    out = PreparedGraph(node_features(mesh, features, dual.endpoints, dual.node_edge), dual)
     if cache:
         _GRAPH_CACHE.setdefault(mesh, {})[key] = out
     return out
 
 
-def node_probabilities(network: torch.nn.Module, x: torch.Tensor, edge_index: torch.Tensor) -> np.ndarray:
-    """``(N,)`` float32 seam probability of each dual node (softmax of the two logits), in eval mode."""
+def prepare_graph(mesh: Mesh, features, model_config, seed: int | None = None,
+                  cache: bool = True, reverse: bool = False) -> tuple:
+    """Torch network inputs of ``mesh``: ``(x (N, d) float32, edge_index (2, M) int64, DualGraph)`` tensors.
+
+    ``seed`` draws the line graph's endpoint orders (default: ``model_config.dual_seed``, what prediction uses);
+    ``reverse`` swaps them all (``core.learn.dual.line_graph``).
+    With ``cache`` the result is kept while the mesh object lives (meshes are immutable), so predicting the same
+    mesh again (e.g. after retraining with the same features) skips feature and graph construction.
+    """
+    return prepared_graph(mesh, features, model_config, seed, cache, reverse).torch()
+
+
+def node_probabilities(network, x, edge_index) -> np.ndarray:
+    """``(N,)`` float32 seam probability of each dual node (softmax of the two logits) of a torch network, in eval
+    mode."""
+    import torch
+
     was_training = network.training
     network.eval()
     try:
@@ -62,26 +106,47 @@ def order_seeds(model_config, orders: int) -> list[tuple[int, bool]]:
     return [(model_config.dual_seed + i // 2, bool(i % 2)) for i in range(int(orders))]
 
 
+def _node_probabilities(model, graph: PreparedGraph) -> np.ndarray:
+    from core.learn.models.numpy_network import NumpySeamNetwork
+
+    if isinstance(model.network, NumpySeamNetwork):
+        return model.network.probabilities(graph.x, graph.operators())
+    x, edge_index, _ = graph.torch()
+    return node_probabilities(model.network, x, edge_index)
+
+
 def predict(mesh: Mesh, model, threads: int | None = None, orders: int = 1) -> np.ndarray:
     """``(E,)`` float32 seam probabilities over ``mesh``'s canonical edges.
 
-    ``threads``: torch intra-op threads for this call (default: leave torch's setting as it is). ``orders``: average
-    the probabilities over this many endpoint orders of the line graph (:func:`order_seeds`; test-time
+    ``threads``: for a torch network, torch's intra-op threads for this call (default: leave torch's setting as it
+    is); for a numpy network, numpy's OpenBLAS threads for this call (default :data:`NUMPY_THREADS`). ``orders``:
+    average the probabilities over this many endpoint orders of the line graph (:func:`order_seeds`; test-time
     augmentation, ``orders`` times the cost). 1, the default, is the order validation used in training; 2 shows
     every edge in both orders (docs/learning.md has the measured effect).
     """
+    from core.learn.blas_threads import blas_threads
+    from core.learn.models.numpy_network import NumpySeamNetwork
+
     seeds = order_seeds(model.config, orders)
-    previous = torch.get_num_threads()
-    if threads is not None:
-        torch.set_num_threads(threads)
+    torch = previous = None
+    if isinstance(model.network, NumpySeamNetwork):
+        limit = blas_threads(NUMPY_THREADS if threads is None else threads)
+    else:
+        limit = contextlib.nullcontext()
+        if threads is not None:
+            import torch
+
+            previous = torch.get_num_threads()
+            torch.set_num_threads(threads)
     try:
         out = None
-        for seed, reverse in seeds:
-            x, edge_index, dual = prepare_graph(mesh, model.features, model.config, seed=seed,
-                                                cache=len(seeds) == 1, reverse=reverse)
-            p = edge_values(dual, node_probabilities(model.network, x, edge_index)).astype(np.float64)
-            out = p if out is None else out + p
+        with limit:
+            for seed, reverse in seeds:
+                graph = prepared_graph(mesh, model.features, model.config, seed=seed, cache=len(seeds) == 1,
+                                       reverse=reverse)
+                p = edge_values(graph.dual, _node_probabilities(model, graph)).astype(np.float64)
+                out = p if out is None else out + p
         return (out / len(seeds)).astype(np.float32)
     finally:
-        if threads is not None:
+        if torch is not None:
             torch.set_num_threads(previous)

@@ -12,7 +12,6 @@ none matches, it is always an error.
 
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from pathlib import Path
@@ -22,13 +21,18 @@ from scipy.spatial import cKDTree
 
 from core.errors import MeshError
 from core.io.atomic import atomic_write_json
-from core.mesh import Mesh, check_edge_array, edge_ids
+from core.jsonsafe import JsonProblem, read_json
+from core.limits import brief
+from core.mesh import Mesh, check_edge_array
 
 SCHEMA_VERSION = 1
 FORMAT_NAME = "graphseam-seam-labels"
 SIDECAR_SUFFIX = ".seams.json"
 MATCH_RELATIVE = 1e-6
 """Default matching tolerance: endpoints within this fraction of the mesh's bounding-box diagonal."""
+MAX_MATCH_WORK = 50_000_000
+"""Most candidate vertices, and most edge checks, one sidecar may need (bounds time and memory)."""
+_CHUNK = 1 << 20
 _SIGNIFICANT_BELOW_SIZE = 10
 """Coordinates are rounded to 10^(floor(log10(diagonal)) - this) so files stay exact to about 1e-10 of the size."""
 
@@ -89,25 +93,21 @@ def save_seam_labels(path: str | Path, mesh: Mesh, seams: np.ndarray) -> None:
 
 def _read_document(path: Path) -> dict:
     try:
-        text = path.read_text(encoding="utf-8")
+        doc = read_json(path)
     except FileNotFoundError:
         raise SeamLabelError(path, "seam label file not found") from None
     except OSError as exc:
         raise SeamLabelError(path, f"cannot read seam label file ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise SeamLabelError(path, "not a seam label file (not UTF-8 text)") from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise SeamLabelError(path, f"not a seam label file (invalid JSON at line {exc.lineno}: {exc.msg})") from None
+    except JsonProblem as exc:
+        raise SeamLabelError(path, f"not a seam label file ({exc})") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT_NAME:
         raise SeamLabelError(path, f"not a seam label file (expected \"format\": \"{FORMAT_NAME}\")")
     version = doc.get("schema_version")
-    if not isinstance(version, int) or version < 1:
-        raise SeamLabelError(path, f"bad schema_version {version!r}")
+    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
+        raise SeamLabelError(path, f"bad schema_version {brief(version)}")
     if version > SCHEMA_VERSION:
-        raise SeamLabelError(path, f"written by a newer GraphSeam (schema_version {version}; this version reads "
-                                   f"up to {SCHEMA_VERSION})")
+        raise SeamLabelError(path, f"written by a newer GraphSeam (schema_version {brief(version)}; this version "
+                                   f"reads up to {SCHEMA_VERSION})")
     return doc
 
 
@@ -117,7 +117,7 @@ def _seam_positions(path: Path, doc: dict) -> np.ndarray:
         raise SeamLabelError(path, "\"seams\" must be a list of [x0, y0, z0, x1, y1, z1] entries")
     try:
         ends = np.asarray(seams, dtype=np.float64).reshape(len(seams), 6) if seams else np.zeros((0, 6))
-    except (ValueError, TypeError):
+    except (ValueError, TypeError, OverflowError):
         raise SeamLabelError(path, "\"seams\" must be a list of [x0, y0, z0, x1, y1, z1] entries "
                                    "(six numbers each)") from None
     if not np.isfinite(ends).all():
@@ -125,33 +125,72 @@ def _seam_positions(path: Path, doc: dict) -> np.ndarray:
     return ends.reshape(-1, 2, 3)
 
 
+def _incidence(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(offsets (V+1,), edge ids, other endpoints)``: the edges at each vertex, grouped by vertex."""
+    edges = np.asarray(mesh.edges, dtype=np.int64)
+    rows = np.concatenate([edges[:, 0], edges[:, 1]])
+    order = np.argsort(rows, kind="stable")
+    eid = np.concatenate([np.arange(len(edges))] * 2)[order]
+    other = np.concatenate([edges[:, 1], edges[:, 0]])[order]
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=mesh.n_vertices))])
+    return offsets, eid, other
+
+
+def _expand(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """The concatenated ranges ``starts[i] .. starts[i] + lengths[i]``."""
+    total = int(lengths.sum())
+    shift = np.repeat(starts - (np.cumsum(lengths) - lengths), lengths)
+    return np.arange(total, dtype=np.int64) + shift
+
+
 def match_seam_positions(mesh: Mesh, ends: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Mesh edges whose endpoints lie within ``tol`` of ``ends (S, 2, 3)``.
 
     Returns ``(seams (E,) bool, matched (S,) bool)``. Where several vertices share a position (a crack), every
-    edge between candidate vertices is marked.
+    edge between candidate vertices is marked. Bounded memory: identical entries are matched once, and from the
+    end with fewer candidate vertices only the edges at those vertices are checked, in chunks (never all pairs of
+    candidates); a sidecar and mesh that would need more than :data:`MAX_MATCH_WORK` checks is a ``ValueError``.
     """
     seams = np.zeros(mesh.n_edges, dtype=bool)
-    matched = np.zeros(len(ends), dtype=bool)
     if len(ends) == 0 or mesh.n_vertices == 0:
-        return seams, matched
+        return seams, np.zeros(len(ends), dtype=bool)
+    flat = np.asarray(ends, dtype=np.float64).reshape(-1, 6)
+    uniq, inverse = np.unique(flat, axis=0, return_inverse=True)
     tree = cKDTree(mesh.vertices)
-    cand_a = tree.query_ball_point(ends[:, 0], tol)
-    cand_b = tree.query_ball_point(ends[:, 1], tol)
-    entry, va, vb = [], [], []
-    for s, (a_list, b_list) in enumerate(zip(cand_a, cand_b)):
-        for a in a_list:
-            for b in b_list:
-                if a != b:
-                    entry.append(s)
-                    va.append(a)
-                    vb.append(b)
-    if entry:
-        ids = edge_ids(mesh, np.column_stack([va, vb]))
-        hit = ids >= 0
-        seams[ids[hit]] = True
-        matched[np.asarray(entry)[hit]] = True
-    return seams, matched
+    n_a = tree.query_ball_point(uniq[:, :3], tol, return_length=True)
+    n_b = tree.query_ball_point(uniq[:, 3:], tol, return_length=True)
+    from_a = n_a <= n_b
+    near = np.where(from_a[:, None], uniq[:, :3], uniq[:, 3:])
+    far = np.where(from_a[:, None], uniq[:, 3:], uniq[:, :3])
+    counts = np.minimum(n_a, n_b).astype(np.int64)
+    if counts.sum() > MAX_MATCH_WORK:
+        raise ValueError(f"its endpoints match {int(counts.sum())} mesh vertices (many vertices share a position)")
+    offsets, eid, other = _incidence(mesh)
+    hit = np.zeros(len(uniq), dtype=bool)
+    csum = np.cumsum(counts)
+    work, start = 0, 0
+    while start < len(uniq):
+        stop = max(int(np.searchsorted(csum, (csum[start - 1] if start else 0) + _CHUNK, side="right")), start + 1)
+        chunk, start = np.arange(start, stop), stop
+        lists = tree.query_ball_point(near[chunk], tol)
+        verts = np.concatenate([np.asarray(c, dtype=np.int64) for c in lists] + [np.zeros(0, np.int64)])
+        entry = np.repeat(chunk, [len(c) for c in lists])
+        degree = offsets[verts + 1] - offsets[verts]
+        work += int(degree.sum())
+        if work > MAX_MATCH_WORK:
+            raise ValueError(f"matching needs more than {MAX_MATCH_WORK} edge checks (many vertices share a "
+                             "position)")
+        dsum = np.cumsum(degree)
+        lo = 0
+        while lo < len(verts):  # the edges at these candidates, a bounded piece at a time
+            hi = max(int(np.searchsorted(dsum, (dsum[lo - 1] if lo else 0) + _CHUNK, side="right")), lo + 1)
+            at = _expand(offsets[verts[lo:hi]], degree[lo:hi])
+            who = np.repeat(entry[lo:hi], degree[lo:hi])
+            ok = ((mesh.vertices[other[at]] - far[who]) ** 2).sum(axis=1) <= tol * tol
+            seams[eid[at[ok]]] = True
+            hit[who[ok]] = True
+            lo = hi
+    return seams, hit[inverse.ravel()]
 
 
 def load_seam_labels(mesh: Mesh, path: str | Path, rel_tol: float = MATCH_RELATIVE,
@@ -173,7 +212,10 @@ def load_seam_labels(mesh: Mesh, path: str | Path, rel_tol: float = MATCH_RELATI
     ends = _seam_positions(path, doc)
     lo, hi, diag = _bbox(mesh.vertices)
     tol = rel_tol * diag if diag > 0 else rel_tol
-    seams, matched = match_seam_positions(mesh, ends, tol)
+    try:
+        seams, matched = match_seam_positions(mesh, ends, tol)
+    except ValueError as exc:
+        raise SeamLabelError(path, f"cannot be matched to {mesh.name}: {exc}") from None
     n_bad = int((~matched).sum())
     if n_bad:
         first = ", ".join(f"({a[0]:.6g}, {a[1]:.6g}, {a[2]:.6g})-({b[0]:.6g}, {b[1]:.6g}, {b[2]:.6g})"
@@ -186,7 +228,7 @@ def load_seam_labels(mesh: Mesh, path: str | Path, rel_tol: float = MATCH_RELATI
                 hint = (f"; it was saved for a mesh with bounding box {np.round(saved_lo, 6).tolist()}.."
                         f"{np.round(saved_hi, 6).tolist()}, this one ({mesh.name}) spans "
                         f"{np.round(lo, 6).tolist()}..{np.round(hi, 6).tolist()}")
-        except (KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError, OverflowError):
             pass
         problem = (f"{n_bad} of {len(ends)} seam edge(s) match no edge of {mesh.name} (e.g. {first}){hint}")
         if n_bad == len(ends) or on_unmatched == "error":

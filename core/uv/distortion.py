@@ -8,7 +8,9 @@ Conventions for cases the definitions leave open (stated here once):
 - a face with zero 3D area (``A_f <= 1e-14 * mean A``) carries no weight, gets ``r_f = 1`` and ``s1 = s2 = 1``,
   and is not counted as a flip (it has no orientation to compare);
 - flips: faces whose signed UV area is zero or has the opposite sign to the majority (by face count) of their
-  shell; ``r_f`` uses ``|a_f|``;
+  shell; ``r_f`` uses ``|a_f|``. "Zero" is numerical: a face whose UV area after the per-shell scaling is at most
+  ``ZERO_AREA`` (1e-8) times its 3D area counts as a flip too (such a face has no texels: it rounds to nothing in a
+  float32 atlas), so a map that collapses faces is never reported flip-free;
 - ``r_f`` and ``s2`` are floored at ``1e-12`` so that ``|ln r_f|`` and the symmetric Dirichlet energy stay finite
   for degenerate UV triangles (such a face already counts as a flip).
 """
@@ -18,6 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 FLOOR = 1e-12
+ZERO_AREA = 1e-8
+"""A face whose UV area (after the per-shell scaling) is at most this fraction of its 3D area is a zero-area UV
+face, counted as a flip."""
 FIGURES = ("area_distortion", "log_area_distortion", "angle_distortion", "l2_stretch", "symmetric_dirichlet")
 
 
@@ -101,7 +106,7 @@ def face_distortion(mesh_or_vf, corner_uvs: np.ndarray, shell_of_face: np.ndarra
     pos = np.bincount(shell, weights=(a_signed > 0) & ~degenerate, minlength=n_shells)
     neg = np.bincount(shell, weights=(a_signed < 0) & ~degenerate, minlength=n_shells)
     major = np.where(neg > pos, -1.0, 1.0)[shell]
-    flipped = (a_signed * major <= 0) & ~degenerate
+    flipped = ((a_signed * major <= 0) | (area_uv <= ZERO_AREA * area3d)) & ~degenerate
     r = np.where(degenerate, 1.0, np.maximum(area_uv / np.where(degenerate, 1.0, area3d), FLOOR))
     s1 = np.where(degenerate, 1.0, s1)
     s2 = np.where(degenerate, 1.0, np.maximum(s2, FLOOR))

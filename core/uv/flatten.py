@@ -25,11 +25,13 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from core import geometry
 from core.arrays import unique, unique_pairs
 from core.uv import parametrize
 from core.uv.cut import CutMesh
-from core.uv.shell_maps import (METHOD_LSCM, METHOD_TUTTE, FlattenResult, degenerate_faces, flipped_shells,
-                                fold_area, normalize_shells, own_solver, shell_submesh, signed_areas)
+from core.uv.shell_maps import (FALLBACK_DEGENERATE, FALLBACK_FAILED, FALLBACK_FOLDED, FALLBACK_NONE, METHOD_LSCM,
+                                METHOD_TUTTE, FlattenResult, degenerate_faces, flipped_shells, normalize_shells,
+                                own_solver, shell_submesh, signed_areas, zero_area_limit)
 from core.uv.slim import SLIM_ITERATIONS, SLIM_TOLERANCE, refine
 from core.uv.sparse_solve import solve_spd
 
@@ -155,7 +157,9 @@ def repair_flips(cut: CutMesh, uv: np.ndarray, shell: int, rings: int) -> np.nda
     fids = np.flatnonzero(cut.shell_of_face == shell)
     faces = cut.faces[fids]
     a = signed_areas(uv, faces)
-    eps = fold_area(a)
+    area3d = geometry.face_areas(cut.vertices, faces)
+    one = np.zeros(len(faces), dtype=np.int64)
+    eps = zero_area_limit(a, area3d, one, 1, area3d <= 0)
     region = np.zeros(len(cut.vertices), dtype=bool)
     region[faces[~(a > eps)].reshape(-1)] = True
     for _ in range(rings):
@@ -243,12 +247,13 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = SLIM_IT
     over the same cut: see :func:`core.uv.shell_maps.carry_uv`; used when a few shells were re-cut, so the rest is
     not solved again).
 
-    ``quality="preview"``: LSCM, with Tutte for shells where LSCM flips a face (or that contain zero-area
-    faces). ``quality="final"``: the same start, then SLIM on the symmetric Dirichlet energy for up to
-    ``slim_iterations`` iterations, stopping when the energy falls by less than ``slim_tolerance`` (relative).
-    SLIM keeps every face's orientation, so the result has no flips; a shell SLIM would break keeps its start.
-    ``slim_work`` caps the SLIM work in face-iterations (see :func:`core.uv.slim.slim_cap`). When a shell
-    ``needs_disc`` the SLIM step is skipped (the caller cuts it and flattens again).
+    ``quality="preview"``: LSCM, with Tutte for shells where LSCM fails, is not finite or flips a face (or that
+    contain zero-area faces); ``FlattenResult.fallback`` says which and why. ``quality="final"``: the same start,
+    then SLIM on the symmetric Dirichlet energy for up to ``slim_iterations`` iterations, stopping when the energy
+    falls by less than ``slim_tolerance`` (relative). SLIM keeps every face's orientation, so the result has no
+    flips; a shell SLIM would break keeps its start. ``slim_work`` caps the SLIM work in face-iterations (see
+    :func:`core.uv.slim.slim_cap`). When a shell ``needs_disc`` the SLIM step is skipped (the caller cuts it and
+    flattens again).
     """
     if quality not in ("preview", "final"):
         raise ValueError(f"quality must be 'preview' or 'final', got {quality!r}")
@@ -262,16 +267,44 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = SLIM_IT
     has_degen = np.bincount(cut.shell_of_face, weights=degen, minlength=n) > 0
     method = np.full(n, METHOD_LSCM, dtype=np.int64) if keep is None else keep.method.copy()
     needs_disc = np.zeros(n, dtype=bool) if keep is None else keep.needs_disc.copy()
+    fallback = np.zeros(n, dtype=np.int8)
+    if keep is not None and keep.fallback is not None:
+        fallback[:] = keep.fallback
     method[sel] = METHOD_LSCM
     needs_disc[sel] = False
-    lscm_ids = np.flatnonzero(~has_degen & sel)
+    fallback[sel] = FALLBACK_NONE
     # Shells with holes are flattened as discs: each hole closed by a fan that is dropped afterwards.
     work = fill_holes(cut)
-    n_real = len(cut.vertices)
-    uv = lscm_shells(work, lscm_ids)
+    uv = lscm_shells(work, np.flatnonzero(~has_degen & sel))
+    failed = np.bincount(work.shell_of_vertex, weights=~np.isfinite(uv).all(1), minlength=n) > 0
     uv = normalize_shells(work, uv, None if shells is None else np.flatnonzero(sel))
-    bad = flipped_shells(work, uv, degen)
-    bad = (bad | has_degen) & sel
+    bad = (flipped_shells(work, uv, degen) | has_degen) & sel
+    warm = None
+    if keep is not None:
+        # A re-cut shell whose previous map is still unfolded on the new cut (a slit added to it, say) starts
+        # from that map where LSCM folds, rather than from a Tutte embedding.
+        warm_ok = ~flipped_shells(cut, keep.uv, degen) & sel & ~has_degen
+        warm = (keep.uv, warm_ok) if warm_ok.any() else None
+    uv, bad = _repair_or_tutte(cut, work, uv, bad, has_degen, method, needs_disc, warm)
+    fallback[bad & sel] = np.where(has_degen, FALLBACK_DEGENERATE,
+                                   np.where(failed, FALLBACK_FAILED, FALLBACK_FOLDED))[bad & sel]
+    uv = normalize_shells(cut, uv[:len(cut.vertices)], None if shells is None else np.flatnonzero(sel))
+    if keep is not None:
+        mine = sel[cut.shell_of_vertex]
+        uv[~mine] = keep.uv[~mine]
+    start = FlattenResult(uv=uv, method=method, needs_disc=needs_disc, slim_iterations=0,
+                          seconds={"lscm": time.perf_counter() - t0, "slim": 0.0}, fallback=fallback)
+    if quality == "final" and not needs_disc.any():
+        return refine(cut, start, slim_iterations, slim_tolerance, slim_seconds, shells, slim_work)
+    return start
+
+
+def _repair_or_tutte(cut: CutMesh, work: CutMesh, uv: np.ndarray, bad: np.ndarray, has_degen: np.ndarray,
+                     method: np.ndarray, needs_disc: np.ndarray, warm=None):
+    """The ``bad`` shells of the LSCM map ``uv`` over ``work`` (``cut`` with its holes filled): a few folded
+    faces are untangled locally (:func:`repair_flips`), shells with a usable ``warm = (uv over cut, (S,) mask)``
+    start take it, the rest get a Tutte embedding (``method`` set), or ``needs_disc`` when they are not discs.
+    Returns ``(uv, shells that fell back to Tutte or need a disc)``."""
     loops = work.shell_stats["boundary_loops"]
     holes = cut.shell_stats["boundary_loops"] > 1
     for s in np.flatnonzero(bad & ~has_degen).tolist():
@@ -282,6 +315,10 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = SLIM_IT
                 uv = fixed
                 bad[s] = False
                 break
+        if bad[s] and warm is not None and warm[1][s]:
+            mine = cut.shell_of_vertex == s
+            uv[:len(cut.vertices)][mine] = warm[0][mine]
+            bad[s] = False
     for s in np.flatnonzero(bad).tolist():
         # A shell with holes that still folds is better cut into a disc (the caller does) than Tutte-mapped.
         t = tutte(work, s) if loops[s] == 1 and not (holes[s] and not has_degen[s]) else None
@@ -291,12 +328,4 @@ def flatten(cut: CutMesh, quality: str = "final", slim_iterations: int = SLIM_IT
         verts, _, _ = shell_submesh(work, np.array([s]))
         uv[verts] = t
         method[s] = METHOD_TUTTE
-    uv = normalize_shells(cut, uv[:n_real], None if shells is None else np.flatnonzero(sel))
-    if keep is not None:
-        mine = sel[cut.shell_of_vertex]
-        uv[~mine] = keep.uv[~mine]
-    start = FlattenResult(uv=uv, method=method, needs_disc=needs_disc, slim_iterations=0,
-                          seconds={"lscm": time.perf_counter() - t0, "slim": 0.0})
-    if quality == "final" and not needs_disc.any():
-        return refine(cut, start, slim_iterations, slim_tolerance, slim_seconds, shells, slim_work)
-    return start
+    return uv, bad

@@ -8,30 +8,36 @@ its per-shell method codes, and the rule that picks our sparse solver over libig
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from core import geometry
 from core.uv.cut import CutMesh
-from core.uv.distortion import jacobian_terms
+from core.uv.distortion import ZERO_AREA, jacobian_terms
 from core.uv.sparse_solve import PARDISO_MIN_UNKNOWNS, backend_for
 
 METHOD_LSCM, METHOD_TUTTE, METHOD_SLIM = 0, 1, 2
 METHOD_NAMES = ("lscm", "tutte", "slim")
+FALLBACK_NONE, FALLBACK_FAILED, FALLBACK_FOLDED, FALLBACK_DEGENERATE = 0, 1, 2, 3
+FALLBACK_REASONS = ("", "the LSCM solve failed or was not finite", "LSCM folded faces",
+                    "the shell holds zero-area 3D faces")
+"""Why a shell's start is a Tutte embedding instead of LSCM (``FlattenResult.fallback``)."""
 
 
 @dataclass(frozen=True)
 class FlattenResult:
     """``uv (Vc, 2)`` over cut vertices; per shell ``method (S,)`` int (METHOD_*), ``needs_disc (S,)`` bool
     (the shell has holes and would not flatten without flips: cut it into a disc and flatten again) and
-    ``slim_iterations`` run."""
+    ``slim_iterations`` run; ``fallback (S,)`` int: FALLBACK_* code of shells whose start fell back from LSCM to
+    Tutte (0: none; None means none anywhere)."""
 
     uv: np.ndarray
     method: np.ndarray
     needs_disc: np.ndarray
     slim_iterations: int
     seconds: dict
+    fallback: np.ndarray | None = None
 
 
 def signed_areas(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -84,23 +90,43 @@ def own_solver(n_vertices: int, min_unknowns: int = PARDISO_MIN_UNKNOWNS) -> boo
     return backend_for(2 * n_vertices, min_unknowns) == "pardiso"
 
 
-def fold_area(signed: np.ndarray) -> float:
-    """The UV area at or below which a face counts as folded: 1e-9 of the mean finite face area (it would round
-    to zero or below once the atlas is scaled). The mean, not the median: a map that collapses most of a shell
-    (LSCM of a nearly closed surface) has a median area many orders below any usable one."""
-    fin = np.isfinite(signed)
-    return 1e-9 * float(np.abs(signed[fin]).mean()) if fin.any() else 0.0
+def zero_area_limit(a: np.ndarray, area3d: np.ndarray, shell: np.ndarray, n_shells: int,
+                    exempt: np.ndarray | None = None) -> np.ndarray:
+    """``(F,)`` the UV area at or below which each face counts as folded or zero-area: ``ZERO_AREA`` of its 3D
+    area once its shell is scaled so its UV area equals its 3D area (the flips of ``core.uv.distortion``; never
+    below 0). ``a``: signed UV areas; ``exempt`` faces (and non-finite ones) do not count towards the scale.
+    Relative to each face's own 3D area, so a sliver mapped faithfully is never "folded", while a map that
+    collapses most of a shell (LSCM of a nearly closed surface) is."""
+    ok = np.isfinite(a) if exempt is None else np.isfinite(a) & ~exempt
+    ua = np.bincount(shell, weights=np.where(ok, np.abs(a), 0.0), minlength=n_shells)
+    A = np.bincount(shell, weights=np.where(ok, area3d, 0.0), minlength=n_shells)
+    k = np.where(A > 0, ua / np.where(A > 0, A, 1.0), 0.0)[shell]
+    return ZERO_AREA * area3d * k
 
 
-def flipped_shells(cut: CutMesh, uv: np.ndarray, bad_faces: np.ndarray) -> np.ndarray:
-    """``(n_shells,)`` bool: shells of ``uv`` with a folded, zero-area or non-finite face, the faces flagged in
-    ``bad_faces (F',)`` excepted (faces past ``F'``, such as hole fans, are all excepted)."""
+def folded_faces(cut: CutMesh, uv: np.ndarray, bad_faces: np.ndarray) -> np.ndarray:
+    """``(F,)`` bool: faces of ``uv`` that are folded, non-finite, or of zero UV area (:func:`zero_area_limit`).
+    The faces flagged in ``bad_faces (F',)`` are excepted (faces past ``F'``, such as hole fans, are all
+    excepted)."""
     if len(bad_faces) < len(cut.faces):
         bad_faces = np.r_[bad_faces, np.ones(len(cut.faces) - len(bad_faces), dtype=bool)]
     a = signed_areas(uv, cut.faces)
-    fin = np.isfinite(a)
-    eps = fold_area(a)
-    bad = (~fin) | ((a <= eps) & ~bad_faces) | ~np.isfinite(uv[cut.faces]).all(axis=(1, 2))
+    area3d = geometry.face_areas(cut.vertices, cut.faces)
+    low = a <= zero_area_limit(a, area3d, cut.shell_of_face, cut.n_shells, bad_faces)
+    return ~np.isfinite(a) | (low & ~bad_faces) | ~np.isfinite(uv[cut.faces]).all(axis=(1, 2))
+
+
+def flipped_shells(cut: CutMesh, uv: np.ndarray, bad_faces: np.ndarray) -> np.ndarray:
+    """``(n_shells,)`` bool: shells of ``uv`` with a :func:`folded_faces` face (``bad_faces`` excepted)."""
+    bad = folded_faces(cut, uv, bad_faces)
+    return np.bincount(cut.shell_of_face, weights=bad, minlength=cut.n_shells) > 0
+
+
+def inverted_shells(cut: CutMesh, uv: np.ndarray, bad_faces: np.ndarray) -> np.ndarray:
+    """``(n_shells,)`` bool: shells of ``uv`` with a non-finite face or one of zero or negative signed area
+    (strictly: tiny positive faces pass), ``bad_faces (F,)`` excepted. SLIM can start from any other map."""
+    a = signed_areas(uv, cut.faces)
+    bad = ~np.isfinite(a) | ((a <= 0) & ~bad_faces)
     return np.bincount(cut.shell_of_face, weights=bad, minlength=cut.n_shells) > 0
 
 
@@ -116,6 +142,18 @@ def carry_uv(old: CutMesh, new: CutMesh, uv: np.ndarray) -> np.ndarray:
     out = np.zeros((len(new.vertices), 2))
     out[new.faces.reshape(-1)] = uv[old.faces.reshape(-1)]
     return out
+
+
+def carry_result(old: CutMesh, new: CutMesh, fr: FlattenResult) -> FlattenResult:
+    """``fr``, a map of ``old``, moved onto ``new`` (a cut of the same mesh with more seams): the UVs as
+    :func:`carry_uv`, and each new shell's per-shell entries from the old shell of its first face."""
+    if np.array_equal(old.shell_of_face, new.shell_of_face):
+        return replace(fr, uv=carry_uv(old, new, fr.uv))
+    first = np.full(new.n_shells, len(new.faces), dtype=np.int64)
+    np.minimum.at(first, new.shell_of_face, np.arange(len(new.faces)))
+    was = old.shell_of_face[first]
+    return replace(fr, uv=carry_uv(old, new, fr.uv), method=fr.method[was], needs_disc=fr.needs_disc[was],
+                   fallback=None if fr.fallback is None else fr.fallback[was])
 
 
 def symmetric_dirichlet(cut: CutMesh, uv: np.ndarray, fids: np.ndarray) -> float:

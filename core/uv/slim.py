@@ -16,8 +16,8 @@ import numpy as np
 
 from core.uv import parametrize
 from core.uv.cut import CutMesh
-from core.uv.shell_maps import (METHOD_SLIM, METHOD_TUTTE, FlattenResult, degenerate_faces, flipped_shells,
-                                normalize_shells, own_solver, shell_submesh, symmetric_dirichlet)
+from core.uv.shell_maps import (METHOD_SLIM, METHOD_TUTTE, FlattenResult, degenerate_faces, folded_faces,
+                                inverted_shells, normalize_shells, own_solver, shell_submesh, symmetric_dirichlet)
 
 SLIM_ITERATIONS = 30
 """Default most SLIM iterations of a final unwrap."""
@@ -48,7 +48,7 @@ def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = SLIM_ITERA
     t1 = time.perf_counter()
     degen = degenerate_faces(cut)
     has_degen = np.bincount(cut.shell_of_face, weights=degen, minlength=cut.n_shells) > 0
-    ok = ~start.needs_disc & ~has_degen & ~flipped_shells(cut, start.uv, degen)
+    ok = ~start.needs_disc & ~has_degen & ~inverted_shells(cut, start.uv, degen)
     if shells is not None:
         ok &= np.isin(np.arange(cut.n_shells), shells)
     deadline = None if slim_seconds is None else t1 + slim_seconds
@@ -61,7 +61,8 @@ def refine(cut: CutMesh, start: FlattenResult, slim_iterations: int = SLIM_ITERA
     method = start.method.copy()
     method[ok & (iters > 0)] = METHOD_SLIM
     return FlattenResult(uv=uv, method=method, needs_disc=start.needs_disc, slim_iterations=iters,
-                         seconds={"lscm": start.seconds["lscm"], "slim": time.perf_counter() - t1})
+                         seconds={"lscm": start.seconds["lscm"], "slim": time.perf_counter() - t1},
+                         fallback=start.fallback)
 
 
 def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tolerance: float, degen,
@@ -92,8 +93,11 @@ def _slim(cut: CutMesh, uv: np.ndarray, shells: np.ndarray, iterations: int, tol
         else:
             out, k = _slim(cut, out, np.flatnonzero(far), more, tolerance, degen, deadline)
             done += k
-    # Any shell that came out broken keeps its start.
-    broken = flipped_shells(cut, out, degen) & np.isin(np.arange(cut.n_shells), shells)
+    # Any shell that came out broken (inverted, or with more folded or zero-area faces) keeps its start.
+    n = cut.n_shells
+    before = np.bincount(cut.shell_of_face, weights=folded_faces(cut, start, degen), minlength=n)
+    after = np.bincount(cut.shell_of_face, weights=folded_faces(cut, out, degen), minlength=n)
+    broken = (inverted_shells(cut, out, degen) | (after > before)) & np.isin(np.arange(n), shells)
     if broken.any():
         m = broken[cut.shell_of_vertex]
         out[m] = start[m]

@@ -1,31 +1,37 @@
 """``unwrap(mesh, seams, options) -> UnwrapResult``: seams to a finished, packed UV map with its figures.
 
-Stages: cut along the seams and add the fewest cuts that make each shell flattenable (``core.uv.cut``), flatten
-(``core.uv.flatten``: LSCM, then SLIM for ``quality="final"``), measure (``core.uv.distortion``), pack
-(``core.uv.pack``). The function is pure: the mesh and the seams are not modified.
+Stages: cut along the seams (any triangle list: non-manifold and inconsistently wound edges are split, zero-area
+faces cut out) and add the fewest cuts that make each shell flattenable (``core.uv.cut``), flatten
+(``core.uv.flatten``: LSCM, Tutte where LSCM fails, then SLIM for ``quality="final"``), relieve shells that still
+fold, cut shells that exceed the distortion bound along their most stretched paths (``core.uv.distortion_cuts``),
+rescue any shell still broken (``core.uv.rescue``), measure (``core.uv.distortion``) and pack (``core.uv.pack``).
+The report lists every added cut by reason, the shells that fell back to another method, and one-line warnings
+(``core.uv.unwrap_report``). The function is pure: the mesh and the seams are not modified.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from core.uv.cut import cut_mesh, effective_seams, make_discs, relief_cuts
-from core.uv.distortion import FIGURES, distortion_report, seam_length
 from core.errors import GraphSeamError, MeshError
-from core.uv.flatten import flatten
 from core.mesh import Mesh, check_edge_array
-from core.uv.pack import PackOptions, pack, shelf_pack
-from core.uv.shell_maps import METHOD_NAMES, carry_uv, folded_shells
+from core.uv.cut import cut_mesh, forced_splits, make_discs
+from core.uv.disc_cuts import relief_cuts
+from core.uv.distortion_cuts import (DISTORTION_ROUNDS, MAX_DISTORTION, MAX_PATHS, DistortionBound, distortion_paths,
+                                     shell_excess, split_in_two)
+from core.uv.flatten import flatten
+from core.uv.rescue import rescue
+from core.uv.shell_maps import METHOD_SLIM, carry_result, degenerate_faces, folded_shells
 from core.uv.slim import SLIM_ITERATIONS, SLIM_TOLERANCE, refine
+from core.uv.unwrap_report import REPORT_KEYS, UnwrapResult, finish
 from core.versioned import from_versioned_dict, to_versioned_dict
 
-UNWRAP_SCHEMA_VERSION = 1
-REPORT_KEYS = ("shells", "flips", "seam_length", "area_distortion", "log_area_distortion", "angle_distortion",
-               "l2_stretch", "symmetric_dirichlet", "utilization", "added_cut_edges", "slim_iterations", "seconds")
+__all__ = ["REPORT_KEYS", "UnwrapOptions", "UnwrapResult", "unwrap"]
 
+UNWRAP_SCHEMA_VERSION = 1
 
 SLIM_WORK = 2_500_000
 """Default ``UnwrapOptions.slim_work``: SLIM face-iterations per solve (the full 30 iterations up to ~83k faces,
@@ -33,6 +39,15 @@ SLIM_WORK = 2_500_000
 
 RELIEF_ROUNDS = 4
 """At most this many rounds of relief cuts for shells that flatten only with folded faces."""
+
+STALL_GAIN, STALL_ROUNDS = 0.9, 2
+"""A shell whose excess over the distortion bound fell by less than 10% in 2 rounds of slits (not necessarily one
+after the other) is split in two instead (``core.uv.distortion_cuts.split_in_two``)."""
+
+ROUND_TOLERANCE = 1e-3
+"""SLIM's stop within the rounds of distortion cuts (each round's map only decides where the next cut goes); the
+re-cut shells are refined to ``UnwrapOptions.slim_tolerance`` once the rounds end."""
+
 
 @dataclass(frozen=True)
 class UnwrapOptions:
@@ -56,6 +71,13 @@ class UnwrapOptions:
             gets 2.
         packer: ``"xatlas"`` (tight), ``"shelf"`` (fast, for live previews) or ``"auto"`` (shelf for
             ``preview``, xatlas for ``final``).
+        max_distortion: the distortion bound of a final unwrap: a shell whose area distortion exceeds it (or
+            whose angle distortion exceeds ``max_angle_distortion``, or that has a flipped or zero-area UV face)
+            gets extra cuts along its most stretched paths (``core.uv.distortion_cuts``). None: no distortion
+            cuts (the map keeps the given seams plus the cuts it needs to flatten at all). Preview unwraps never
+            add distortion cuts.
+        max_angle_distortion: the angle-distortion bound (None: ``2 * max_distortion``).
+        distortion_rounds: at most this many rounds of distortion cuts (one path per exceeding shell and round).
     """
 
     quality: str = "final"
@@ -69,6 +91,9 @@ class UnwrapOptions:
     packer: str = "auto"
     slim_seconds: float | None = None
     slim_work: int | None = SLIM_WORK
+    max_distortion: float | None = MAX_DISTORTION
+    max_angle_distortion: float | None = None
+    distortion_rounds: int = DISTORTION_ROUNDS
 
     def __post_init__(self):
         if self.quality not in ("preview", "final"):
@@ -83,6 +108,19 @@ class UnwrapOptions:
             raise GraphSeamError("slim_iterations must be >= 0")
         if self.slim_work is not None and self.slim_work < 1:
             raise GraphSeamError("slim_work must be >= 1 or None")
+        for name in ("max_distortion", "max_angle_distortion"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise GraphSeamError(f"{name} must be > 0 or None (no distortion cuts), got {value!r}")
+        if self.distortion_rounds < 0:
+            raise GraphSeamError("distortion_rounds must be >= 0")
+
+    @property
+    def bound(self) -> DistortionBound | None:
+        """The distortion bound of a final unwrap (None: no distortion cuts)."""
+        if self.quality != "final" or not self.distortion_rounds:
+            return None
+        return DistortionBound.of(self.max_distortion, self.max_angle_distortion)
 
     def to_dict(self) -> dict:
         return to_versioned_dict(self, UNWRAP_SCHEMA_VERSION)
@@ -92,32 +130,71 @@ class UnwrapOptions:
         return from_versioned_dict(cls, d, UNWRAP_SCHEMA_VERSION, "unwrap options")
 
 
-@dataclass(frozen=True, eq=False)
-class UnwrapResult:
-    """A UV map and its figures.
+@dataclass
+class _Work:
+    """An unwrap in progress: the cut, its seams, the map, the added cuts by kind and the stage times."""
 
-    Attributes:
-        corner_uvs: ``(F, 3, 2)`` UV per face corner, packed into the unit square (when ``options.pack``).
-        shell_of_face: ``(F,)`` int64 shell id.
-        face_ratio: ``(F,)`` r_f = a_f / A_f after per-shell scaling (the paper's D_f).
-        flipped: ``(F,)`` bool flipped faces (see core.uv.distortion).
-        added_cut_edges: ``(K,)`` int64 canonical edge ids cut to make shells flattenable.
-        seams_used: ``(E,)`` bool edges that really cut the map: the input seams that open the surface plus
-            the added cuts (a lone seam edge whose endpoints no other seam splits cuts nothing and is dropped).
-        report: the figures (keys ``REPORT_KEYS`` plus ``global`` with the globally scaled figures).
-        shell_figures: per shell, the figures and face count.
-        shell_method: per shell, how it was flattened (``"lscm"``, ``"tutte"``, ``"slim"``).
-    """
+    mesh: Mesh
+    options: UnwrapOptions
+    cut: object
+    cut_seams: np.ndarray
+    fr: object = None
+    cuts: dict = field(default_factory=dict)
+    rounds: dict = field(default_factory=dict)
+    touched: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    seconds: dict = field(default_factory=lambda: {"cut": 0.0, "lscm": 0.0, "slim": 0.0})
+    slim_iterations: int = 0
 
-    corner_uvs: np.ndarray
-    shell_of_face: np.ndarray
-    face_ratio: np.ndarray
-    flipped: np.ndarray
-    added_cut_edges: np.ndarray
-    seams_used: np.ndarray
-    report: dict
-    shell_figures: list = field(default_factory=list)
-    shell_method: tuple = ()
+    def record(self, kind: str, edges: np.ndarray) -> None:
+        if len(edges):
+            self.cuts[kind] = np.union1d(self.cuts.get(kind, np.zeros(0, np.int64)), edges).astype(np.int64)
+
+    def flatten(self, shells=None, keep=None, quality=None, tolerance=None):
+        """Flatten ``shells`` (default all; the others keep ``keep``'s map), then cut any shell with holes that
+        would not flatten without flips into a disc and flatten it again (:func:`_discs_for_holes`).
+        ``tolerance``: SLIM's stop (default the options')."""
+        o = self.options
+        self.fr = flatten(self.cut, quality or o.quality, o.slim_iterations, tolerance or o.slim_tolerance,
+                          o.slim_seconds, shells=shells, keep=keep, slim_work=o.slim_work)
+        self._add_seconds(self.fr)
+        if self.fr.needs_disc.any() and quality is None:
+            _discs_for_holes(self)
+
+    def refine(self, shells=None):
+        o = self.options
+        self.fr = refine(self.cut, self.fr, o.slim_iterations, o.slim_tolerance, o.slim_seconds, shells,
+                         slim_work=o.slim_work)
+        self._add_seconds(self.fr)
+
+    def _add_seconds(self, fr):
+        for k in ("lscm", "slim"):
+            self.seconds[k] += fr.seconds.get(k, 0.0)
+        self.slim_iterations = max(self.slim_iterations, int(fr.slim_iterations))
+
+    def cut_more(self, kind: str, more: np.ndarray, shells: np.ndarray, tolerance: float | None = None) -> bool:
+        """Add the source edges ``more`` to the cuts (as ``kind``) and flatten the faces of ``shells`` again; the
+        other shells keep their map. False when nothing new was cut."""
+        more = np.asarray(more, dtype=np.int64)
+        more = more[~self.cut_seams[more]]
+        if not len(more):
+            return False
+        t = time.perf_counter()
+        self.cut_seams = self.cut_seams.copy()
+        self.cut_seams[more] = True
+        self.record(kind, more)
+        old, self.cut = self.cut, cut_mesh(self.mesh, self.cut_seams)
+        self.seconds["cut"] += time.perf_counter() - t
+        redo = np.unique(self.cut.shell_of_face[np.isin(old.shell_of_face, shells)])
+        self.flatten(shells=redo, keep=carry_result(old, self.cut, self.fr), tolerance=tolerance)
+        self.touched = np.union1d(self.touched, np.flatnonzero(np.isin(self.cut.shell_of_face, redo)))
+        return True
+
+
+def _first_faces(cut) -> np.ndarray:
+    """``(S,)`` the lowest face id of each shell."""
+    first = np.full(cut.n_shells, len(cut.faces), dtype=np.int64)
+    np.minimum.at(first, cut.shell_of_face, np.arange(len(cut.faces)))
+    return first
 
 
 def _check_mesh(mesh: Mesh) -> None:
@@ -127,110 +204,120 @@ def _check_mesh(mesh: Mesh) -> None:
         raise MeshError(mesh.name, "vertex positions contain NaN or infinite values")
 
 
-def _flatten_again(old_cut, cut, fr, shells: np.ndarray, quality: str, options: UnwrapOptions):
-    """Flatten ``shells`` of ``cut``, a re-cut of ``old_cut`` whose extra seams lie inside those shells; every
-    other shell keeps its map from ``fr`` (everything is solved again if the shells themselves changed)."""
-    same = np.array_equal(cut.shell_of_face, old_cut.shell_of_face)
-    keep = replace(fr, uv=carry_uv(old_cut, cut, fr.uv)) if same else None
-    return flatten(cut, quality, options.slim_iterations, options.slim_tolerance, options.slim_seconds,
-                   shells=shells if same else None, keep=keep, slim_work=options.slim_work)
+def degenerate_cuts(mesh: Mesh) -> np.ndarray:
+    """Source edge ids that cut every zero-area face (``core.uv.shell_maps.degenerate_faces``) out into a shell of
+    its own, so that LSCM and SLIM flatten the rest of its shell (neither can weigh a face without area)."""
+    zero = degenerate_faces(mesh)
+    if not zero.any():
+        return np.zeros(0, dtype=np.int64)
+    edges = np.unique(mesh.topology.face_edges[zero])
+    return edges[mesh.topology.interior[edges]]
 
 
-def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions()) -> UnwrapResult:
+def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions(), *,
+           probabilities: np.ndarray | None = None) -> UnwrapResult:
     """Cut ``mesh`` along ``seams`` ``(E,)`` bool (over the canonical edges), flatten, measure and pack.
 
-    Seams on boundary or non-manifold edges are ignored (those edges separate faces anyway). Raises
-    ``ValueError`` for a seam array of the wrong length and :class:`MeshError` for an empty or non-finite mesh.
+    ``probabilities`` ``(E,)`` (optional, the seam model's): distortion cuts prefer edges it scores as likely
+    seams. Seams on boundary or non-manifold edges are ignored (those edges separate faces anyway). Raises
+    ``ValueError`` for an edge array of the wrong length and :class:`MeshError` for an empty or non-finite mesh;
+    any other mesh gets a finite map (see ``UnwrapResult.report["warnings"]`` for what it took).
     """
     _check_mesh(mesh)
     seams = check_edge_array(mesh, seams, "seams").astype(bool) & mesh.topology.interior
-    seconds: dict[str, float] = {}
+    if probabilities is not None:
+        probabilities = check_edge_array(mesh, probabilities, "probabilities").astype(np.float64)
     t = time.perf_counter()
-    cut_seams, added, cut = make_discs(mesh, seams)
-    seconds["cut"] = time.perf_counter() - t
-    fr = flatten(cut, options.quality, options.slim_iterations, options.slim_tolerance, options.slim_seconds,
-                 slim_work=options.slim_work)
-    if fr.needs_disc.any():
-        # A shell with holes would not flatten without flips: cut it into a disc and flatten again.
-        t = time.perf_counter()
-        old_cut = cut
-        cut_seams, more, cut = make_discs(mesh, cut_seams, shells=np.flatnonzero(fr.needs_disc),
-                                          connect_boundaries=True)
-        added = np.union1d(added, more)
-        seconds["cut"] += time.perf_counter() - t
-        # Only the re-cut shells are solved again; the others keep their map (shell ids do not change).
-        fr2 = _flatten_again(old_cut, cut, fr, np.flatnonzero(fr.needs_disc), "preview", options)
-        fr2.seconds["lscm"] += fr.seconds["lscm"]
-        fr = fr2
-        if options.quality == "final":
-            fr = refine(cut, fr, options.slim_iterations, options.slim_tolerance, options.slim_seconds,
-                        slim_work=options.slim_work)
-    cut, cut_seams, added, fr = _relieve_folds(mesh, cut, cut_seams, added, fr, seconds, options)
-    seconds.update(fr.seconds)
-    if not np.isfinite(fr.uv).all():
+    degenerate = degenerate_cuts(mesh)
+    degenerate = degenerate[~seams[degenerate]]
+    start = seams.copy()
+    start[degenerate] = True
+    cut_seams, added, cut = make_discs(mesh, start)
+    work = _Work(mesh=mesh, options=options, cut=cut, cut_seams=cut_seams)
+    work.record("degenerate", degenerate)
+    work.record("disc", added)
+    work.seconds["cut"] += time.perf_counter() - t
+    work.flatten()
+    _relieve_folds(work)
+    _bound_distortion(work, probabilities)
+    t = time.perf_counter()
+    work.cut, work.cut_seams, work.fr, more, rescued = rescue(mesh, work.cut, work.cut_seams, work.fr, options)
+    work.record("fallback", more)
+    work.seconds["rescue"] = time.perf_counter() - t
+    if not np.isfinite(work.fr.uv).all():  # unreachable: a shell cut into triangles always flattens
         raise GraphSeamError(f"{mesh.name}: flattening produced non-finite UVs")
-    return _finish(mesh, cut, added, fr, seconds, options)
+    return finish(mesh, work.cut, work.fr, work.cuts, work.seconds, options, rescued=rescued,
+                  split_edges=int(forced_splits(mesh).sum()), rounds=work.rounds,
+                  slim_iterations=work.slim_iterations)
 
 
-def _relieve_folds(mesh: Mesh, cut, cut_seams: np.ndarray, added: np.ndarray, fr, seconds: dict,
-                   options: UnwrapOptions):
+def _discs_for_holes(work: _Work) -> None:
+    """A shell with holes that would not flatten without flips is cut into a disc and flattened again (only
+    those shells; the others keep their map)."""
+    fr = work.fr
+    if not fr.needs_disc.any():
+        return
+    t = time.perf_counter()
+    old = work.cut
+    work.cut_seams, more, work.cut = make_discs(work.mesh, work.cut_seams, shells=np.flatnonzero(fr.needs_disc),
+                                                connect_boundaries=True)
+    work.record("disc", more)
+    work.seconds["cut"] += time.perf_counter() - t
+    redo = np.unique(work.cut.shell_of_face[np.isin(old.shell_of_face, np.flatnonzero(fr.needs_disc))])
+    work.flatten(shells=redo, keep=carry_result(old, work.cut, fr), quality="preview")
+    if work.options.quality == "final":
+        # Every shell of the last solve but those still needing a disc (the rescue takes them) gets SLIM.
+        work.refine(np.flatnonzero(~work.fr.needs_disc & (work.fr.method != METHOD_SLIM)))
+
+
+def _relieve_folds(work: _Work) -> None:
     """Up to ``RELIEF_ROUNDS`` rounds (final quality only) of relief cuts for disc shells that still fold, each
-    followed by flattening those shells again. Returns ``(cut, cut_seams, added, fr)``; adds to ``seconds``."""
-    for _ in range(RELIEF_ROUNDS if options.quality == "final" else 0):
+    followed by flattening those shells again."""
+    for _ in range(RELIEF_ROUNDS if work.options.quality == "final" else 0):
         # A shell that is a disc but still folds (a closed body opened by a two-edge cut, say) gets a slit from
         # its boundary to its farthest point, and those shells are flattened again. Final quality only: the live
         # preview stays fast and shows such folds (the app marks them); every exported map is final.
-        folded = np.flatnonzero(folded_shells(cut, fr.uv))
-        more = relief_cuts(mesh, cut, folded) if len(folded) else np.zeros(0, dtype=np.int64)
-        more = more[~cut_seams[more]]
-        if not len(more):
+        folded = np.flatnonzero(folded_shells(work.cut, work.fr.uv))
+        more = relief_cuts(work.mesh, work.cut, folded) if len(folded) else np.zeros(0, dtype=np.int64)
+        if not work.cut_more("relief", more, folded):
             break
-        t = time.perf_counter()
-        cut_seams = cut_seams.copy()
-        cut_seams[more] = True
-        added = np.union1d(added, more)
-        old_cut, cut = cut, cut_mesh(mesh, cut_seams)
-        seconds["cut"] += time.perf_counter() - t
-        lscm_before, slim_before = fr.seconds["lscm"], fr.seconds.get("slim", 0.0)
-        # Only the folded shells are flattened again (a relief cut stays inside its shell: shell ids are kept).
-        fr = _flatten_again(old_cut, cut, fr, folded, options.quality, options)
-        fr.seconds["lscm"] += lscm_before
-        fr.seconds["slim"] = fr.seconds.get("slim", 0.0) + slim_before
-    return cut, cut_seams, added, fr
 
 
-def _finish(mesh: Mesh, cut, added: np.ndarray, fr, seconds: dict, options: UnwrapOptions) -> UnwrapResult:
-    """Pack the flattened shells ``fr`` of ``cut`` (when ``options.pack``), measure the map and assemble the
-    result and its report (``seconds`` gets the pack and distortion times and the total)."""
-    t = time.perf_counter()
-    utilization = None
-    if options.pack:
-        packer = options.packer if options.packer != "auto" else ("shelf" if options.quality == "preview"
-                                                                   else "xatlas")
-        corner_uvs, utilization = (shelf_pack if packer == "shelf" else pack)(
-            fr.uv, cut.faces, cut.shell_of_face, cut.shell_of_vertex, cut.n_shells,
-            PackOptions(options.padding, options.resolution, options.rotate))
-    else:
-        corner_uvs = fr.uv[cut.faces]
-    seconds["pack"] = time.perf_counter() - t
-    t = time.perf_counter()
-    rep = distortion_report(mesh, corner_uvs, cut.shell_of_face)
-    per_face = rep.pop("per_face")
-    used = effective_seams(mesh, cut)
-    seconds["distortion"] = time.perf_counter() - t
-    seconds["total"] = sum(seconds.values())
-    report = {
-        "shells": int(cut.n_shells),
-        "flips": int(rep["flips"]),
-        "seam_length": seam_length(mesh, used),
-        **{k: float(rep[k]) for k in FIGURES},
-        "utilization": utilization,
-        "added_cut_edges": int(len(added)),
-        "slim_iterations": int(fr.slim_iterations),
-        "seconds": {k: round(float(v), 6) for k, v in seconds.items()},
-        "global": {k: float(v) for k, v in rep["global"].items()},
-    }
-    return UnwrapResult(corner_uvs=corner_uvs, shell_of_face=cut.shell_of_face, face_ratio=per_face["r"],
-                        flipped=per_face["flipped"], added_cut_edges=np.asarray(added, dtype=np.int64),
-                        seams_used=used, report=report, shell_figures=rep["per_shell"],
-                        shell_method=tuple(METHOD_NAMES[m] for m in fr.method))
+def _bound_distortion(work: _Work, probabilities: np.ndarray | None) -> None:
+    """Rounds of distortion cuts (``core.uv.distortion_cuts``) while a shell exceeds the bound (final only)."""
+    bound = work.options.bound
+    if bound is None:
+        return
+    done = 0
+    tolerance = max(work.options.slim_tolerance, ROUND_TOLERANCE)
+    last: dict[int, float] = {}
+    stalled: dict[int, int] = {}
+    for _ in range(work.options.distortion_rounds):
+        exceeds, excess, per_face = shell_excess(work.cut, work.fr.uv, bound)
+        shells = np.flatnonzero(exceeds)
+        if not len(shells):
+            break
+        # A shell is known by its first face (shell ids change when one splits). One whose excess fell by less
+        # than 1 - STALL_GAIN in STALL_ROUNDS rounds of slits is split in two instead.
+        first = _first_faces(work.cut)
+        split = []
+        for s in shells.tolist():
+            key = int(first[s])
+            stalled[key] = stalled.get(key, 0) + (excess[s] > STALL_GAIN * last.get(key, np.inf))
+            last[key] = float(excess[s])
+            if stalled[key] >= STALL_ROUNDS:
+                split.append(s)
+        slit = np.setdiff1d(shells, split)
+        paths = np.clip(np.floor(excess[slit]), 1, MAX_PATHS).astype(np.int64)
+        more = [distortion_paths(work.cut, per_face, slit, probabilities, paths)] if len(slit) else []
+        more += [split_in_two(work.cut, s) for s in split]
+        more = np.unique(np.concatenate(more)) if more else np.zeros(0, dtype=np.int64)
+        if not work.cut_more("distortion", more, shells, tolerance):
+            break
+        work.rounds["distortion splits"] = work.rounds.get("distortion splits", 0) + len(split)
+        done += 1
+    work.rounds["distortion"] = done
+    if done and tolerance > work.options.slim_tolerance:
+        # The rounds stop SLIM early (ROUND_TOLERANCE); the re-cut shells now get SLIM to the full tolerance,
+        # from where they are.
+        work.refine(np.unique(work.cut.shell_of_face[work.touched]))

@@ -113,7 +113,8 @@ ALLOWED = {
     "learn": {"base", "io"},
     "data": {"base", "io", "seams", "learn"},  # learn: only the torch-free config (checked below)
     "pipeline": {"base", "io", "uv", "seams", "learn", "data"},
-    "cli": {"base", "io", "uv", "seams", "learn", "data", "pipeline"},
+    "batch": {"base", "io", "uv", "seams", "learn", "data", "pipeline"},
+    "cli": {"base", "io", "uv", "seams", "learn", "data", "pipeline", "batch"},
 }
 
 

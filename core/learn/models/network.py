@@ -5,14 +5,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from core.learn.models import FAST_ARCH, resolve_arch
 from core.learn.models.layers import GATConv, make_conv
 
-FAST_ARCH = "sage-mean"
-"""The convolution behind ``arch="fast"`` (chosen by bench/bench_fast_default.py; see docs/learning.md)."""
-
-
-def resolve_arch(arch: str) -> str:
-    return FAST_ARCH if arch == "fast" else arch
+__all__ = ["FAST_ARCH", "SeamNetwork", "resolve_arch"]
 
 
 class SeamNetwork(nn.Module):

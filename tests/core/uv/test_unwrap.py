@@ -13,6 +13,7 @@ from core.uv.unwrap import REPORT_KEYS, UnwrapOptions, unwrap
 from tests.conftest import require_data
 from tests.core.learning_meshes import uv_cube
 from tests.core.uv.test_cut import grid
+from tests.core.uv.test_robust import NUMERIC
 
 ROOT = Path(__file__).resolve().parents[3]
 CLI = [sys.executable, "-c", "import sys; from core.cli import main; sys.exit(main())"]
@@ -24,7 +25,8 @@ def _valid(mesh, r, quality="final"):
     assert r.corner_uvs.min() >= 0 and r.corner_uvs.max() <= 1
     assert r.report["flips"] == 0 and not r.flipped.any()
     assert set(REPORT_KEYS) <= set(r.report) and set(r.report) - set(REPORT_KEYS) == {"global"}
-    assert np.isfinite([r.report[k] for k in REPORT_KEYS if k not in ("seconds", "utilization")]).all()
+    assert np.isfinite([r.report[k] for k in NUMERIC]).all()
+    assert isinstance(r.report["warnings"], list) and isinstance(r.report["fallback_shells"], list)
     assert r.report["shells"] == shell_labels(mesh, r.seams_used)[0]
     assert np.isfinite(r.face_ratio).all()
     json.dumps(r.report)
@@ -37,10 +39,16 @@ def _sphere():
 
 def test_closed_sphere_without_seams():
     m = _sphere()
-    r = unwrap(m, np.zeros(m.n_edges, bool))
+    r = unwrap(m, np.zeros(m.n_edges, bool), UnwrapOptions(max_distortion=None))
     _valid(m, r)
     assert r.report["shells"] == 1 and r.report["added_cut_edges"] == 2
     assert r.seams_used.sum() == 2
+    assert [c["kind"] for c in r.report["added_cuts"]] == ["disc"] and len(r.added_cuts["disc"]) == 2
+    # With the default distortion bound the closing cut grows until the shell is within it.
+    bounded = unwrap(m, np.zeros(m.n_edges, bool))
+    _valid(m, bounded)
+    assert bounded.report["shells_over_bound"] == 0 and bounded.report["shells"] == 1
+    assert bounded.report["area_distortion"] <= bounded.report["max_distortion"]
 
 
 def test_every_edge_a_seam_gives_one_triangle_shells():
@@ -169,16 +177,22 @@ def test_closed_character_without_seams_flattens_without_flips():
     assert result.report["flips"] == 0 and not result.flipped.any()
     assert result.report["shells"] == 1 and np.isfinite(result.corner_uvs).all()
     # The two-edge closing cut lets LSCM shrink most of the body to nothing; that map must count as folded
-    # (against the mean face area, not the median) so relief cuts open it: area distortion 0.32, was 1.64.
+    # (against each face's own 3D area once the shell is scaled) so relief and distortion cuts open it: area
+    # distortion 0.32 with relief cuts alone, was 1.64.
     assert result.report["area_distortion"] < 0.6 and result.report["added_cut_edges"] > 2
 
 
-def test_closed_body_without_seams_gets_relief_cuts_and_no_flips(mh_body):
-    """The whole MakeHuman body opened only by the minimal two-edge cut folds when flattened (an untrained
-    model predicts no seams); unwrap adds relief cuts, lists them, and returns a map without flips."""
-    result = unwrap(mh_body, np.zeros(mh_body.n_edges, dtype=bool), UnwrapOptions(quality="final"))
+def test_closed_body_without_seams_and_without_bound_has_no_flips(mh_body):
+    """The whole MakeHuman body opened only by the minimal two-edge cut folds when flattened by LSCM (an untrained
+    model predicts no seams); unwrap returns a map without flips and says how it got there."""
+    # Without the distortion bound (which would split the body where slits do not relieve it enough): LSCM folds,
+    # the Tutte start squeezes faces to almost nothing, SLIM from it unfolds every one. The map is valid but far
+    # from isometric, and the report says so.
+    result = unwrap(mh_body, np.zeros(mh_body.n_edges, dtype=bool), UnwrapOptions(max_distortion=None))
     assert result.report["flips"] == 0 and not result.flipped.any()
     assert result.report["shells"] == 1
-    assert len(result.added_cut_edges) > 2  # more than the two-edge closing cut
     assert result.seams_used[result.added_cut_edges].all()
+    fb = result.report["fallback_shells"]
+    assert "relief" in result.added_cuts or (fb and fb[0]["method"] == "tutte+slim")
+    assert any("distortion" in w for w in result.report["warnings"])
     assert np.isfinite(result.corner_uvs).all()
