@@ -9,7 +9,8 @@
 The CLI (``graphseam unwrap``), the app's worker processes and the bench scripts call :func:`run` (or
 :func:`seams_from_probabilities` for the seams alone); nothing else sequences the stages. Every stage reports
 progress (``core.progress``) and checks the cancel token between stages, so a caller shows a bar or stops a run
-the same way everywhere. torch is imported only when a model is given.
+the same way everywhere. torch is imported only for a model with a torch network (the shipped models predict
+with numpy: ``core.learn.infer``).
 """
 
 from __future__ import annotations

@@ -108,8 +108,8 @@ def run(args) -> int:
     source: dict = {}
     model = None
     if args.model:
-        from core.learn.checkpoint import load_model
-        model = source["model"] = load_model(args.model)
+        from core.learn.infer import load_inference_model  # numpy inference for the shipped models: no torch
+        model = source["model"] = load_inference_model(args.model)
     elif args.from_uv:
         if not mesh.has_uvs:
             raise MeshError(args.mesh, "--from-uv needs a mesh with texture coordinates (vt); this one has none")

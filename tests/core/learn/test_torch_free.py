@@ -73,8 +73,6 @@ def test_predicting_with_the_shipped_model_imports_neither_torch_nor_torch_geome
         assert z["probabilities"].shape == (len(z["edges"]),)
 
 
-@pytest.mark.xfail(strict=True, reason="core/cli/unwrap.py loads its model with core.learn.checkpoint.load_model "
-                                       "(torch); it should use core.learn.infer.load_inference_model")
 def test_unwrap_with_the_shipped_model_does_not_import_torch(labelled):
     mesh = str(labelled / "creature.obj")
     results = _probe([["unwrap", mesh, "--model", str(MODEL), "--quality", "preview", "--out",
