@@ -226,12 +226,12 @@ def _classify(path: Path) -> tuple[str, str]:
         return "traceback", f"{type(exc).__name__}: {str(exc)[:200]} at {Path(frame.filename).name}:{frame.lineno}"
 
 
-def _worker(conn, seeds: list[dict]) -> None:
+def _worker(conn, seeds: list[dict], folder: str) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     importlib.import_module("core.io")  # loaded before the first case is timed
 
-    folder = Path(tempfile.mkdtemp(prefix="graphseam-fuzz-"))
+    folder = Path(folder)
     raw = [Path(s["path"]).read_bytes() for s in seeds]
     for s in seeds:
         for companion in s["companions"]:
@@ -255,9 +255,11 @@ def _worker(conn, seeds: list[dict]) -> None:
         shutil.rmtree(folder, ignore_errors=True)
 
 
-def _start(ctx, seeds):
+def _start(ctx, seeds, folder: Path):
+    """A worker writing its cases in a fresh folder under ``folder`` (removed by the caller, even if killed)."""
     parent, child = ctx.Pipe()
-    proc = ctx.Process(target=_worker, args=(child, seeds), daemon=True)
+    work = tempfile.mkdtemp(prefix="worker-", dir=folder)
+    proc = ctx.Process(target=_worker, args=(child, seeds, work), daemon=True)
     proc.start()
     child.close()
     return proc, parent
@@ -277,14 +279,14 @@ def run_fuzz(cases: int, workers: int = 2, seed: int = 0, seeds: list[dict] | No
         formats = sorted(by_format)
         # Formats in turn (each gets a quarter of the cases), a random seed file of that format, a random mutation.
         jobs = [(i, rng.choice(by_format[formats[i % len(formats)]]), rng.randrange(2 ** 31)) for i in range(cases)]
-        return _drive(jobs, seeds, workers, hang_seconds, kill_seconds)
+        return _drive(jobs, seeds, workers, hang_seconds, kill_seconds, folder)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
 
-def _drive(jobs, seeds, workers, hang_seconds, kill_seconds) -> dict:
+def _drive(jobs, seeds, workers, hang_seconds, kill_seconds, folder: Path) -> dict:
     ctx = mp.get_context("spawn")  # never fork a parent that may hold torch's or BLAS's threads
-    pool = [_start(ctx, seeds) for _ in range(max(1, workers))]
+    pool = [_start(ctx, seeds, folder) for _ in range(max(1, workers))]
     busy: dict[int, tuple] = {}  # worker -> (job, started)
     todo = list(reversed(jobs))
     counts = {fmt: dict.fromkeys(("cases",) + OUTCOMES, 0) for fmt in ("obj", "ply", "gltf", "glb")}
@@ -321,14 +323,14 @@ def _drive(jobs, seeds, workers, hang_seconds, kill_seconds) -> dict:
                 except EOFError:  # the worker died (a crash below Python): a finding, and a fresh worker
                     outcome, detail, seconds, cpu, rss = "traceback", f"worker died (exit {proc.exitcode})", 0, 0, 0
                     proc.join(5)
-                    pool[w] = _start(ctx, seeds)
+                    pool[w] = _start(ctx, seeds, folder)
                 summary["peak_rss_mb"] = max(summary["peak_rss_mb"], rss)
                 record(job, outcome, detail, seconds, cpu)
                 del busy[w]
             elif time.perf_counter() - started > kill_seconds:
                 proc.kill()
                 proc.join(5)
-                pool[w] = _start(ctx, seeds)
+                pool[w] = _start(ctx, seeds, folder)
                 record(job, "hang", f"no answer after {kill_seconds:.0f} s", kill_seconds, kill_seconds)
                 del busy[w]
     for proc, conn in pool:

@@ -164,11 +164,15 @@ def write_outputs(mesh: Mesh, result: UnwrapResult, out: str | Path | None = Non
                   report_path: str | Path | None = None, figures: dict | None = None,
                   triangulate: bool = False) -> None:
     """The export stage: the UV map to ``out`` (format by suffix; an OBJ keeps the input's polygons unless
-    ``triangulate``) and ``figures`` to ``report_path``. The export path is checked before anything is written."""
+    ``triangulate``) and ``figures`` to ``report_path``, both or neither (``core.io.atomic.write_together``). The
+    export path is checked before anything is written."""
+    from core.io.atomic import write_together
     from core.uv.export import check_export_path, export_uv_map
 
     if out is not None:
         check_export_path(out)
-        export_uv_map(out, mesh, result, triangulate=triangulate)
-    if report_path is not None:
-        write_report(report_path, figures if figures is not None else json_ready(result.report))
+    with write_together():
+        if out is not None:
+            export_uv_map(out, mesh, result, triangulate=triangulate)
+        if report_path is not None:
+            write_report(report_path, figures if figures is not None else json_ready(result.report))
