@@ -152,7 +152,9 @@ def train_distributed(train_set, val_set, config, workers: int = 2, address: str
                       progress=None, initial=None, threads: int = 1):
     """Train like :func:`core.learn.training.train` on ``workers`` Ray actors (module docstring); returns a
     :class:`~core.learn.training.TrainResult` whose model's metadata also records ``distributed`` (workers,
-    backend, the ranks' meshes). ``progress`` gets one ``train`` event per epoch once the run is over."""
+    backend, the ranks' meshes, the seconds Ray and the actors took to start, which ``seconds`` leaves out: it
+    counts from the graphs' preparation on, as ``train`` does). ``progress`` gets one ``train`` event per epoch
+    once the run is over."""
     from core.learn import training as tr
     from core.learn.models import build_model
     from core.progress import report
@@ -170,7 +172,7 @@ def train_distributed(train_set, val_set, config, workers: int = 2, address: str
         ranks = [actor.remote(r, workers, threads) for r in range(workers)]
         master = ray.get(ranks[0].address.remote())
         state = None if initial is None else copy.deepcopy(initial.network.state_dict())
-        start = time.time()
+        t_run, start = time.perf_counter(), time.time()
         outs = ray.get([a.run.remote(master, config.to_dict(), list(train_set)[r::workers],
                                      list(val_set) if r == 0 else [], state, start)
                         for r, a in enumerate(ranks)])
@@ -184,11 +186,12 @@ def train_distributed(train_set, val_set, config, workers: int = 2, address: str
     model.network.load_state_dict(lead["state"])
     model.network.eval()
     result = tr.TrainResult(model=model, history=lead["history"], best_epoch=lead["best_epoch"],
-                            stop_reason=lead["stop_reason"], seconds=time.perf_counter() - t0)
+                            stop_reason=lead["stop_reason"], seconds=time.perf_counter() - t_run)
     for entry in result.history:
         report(progress, "train", entry["epoch"] + 1, config.max_epochs,
                **{k: entry[k] for k in ("loss", "val_loss", "val_f1") if k in entry})
     tr._record_run(model, result, config, train_set, val_set, initial)
     model.metadata["distributed"] = {"workers": workers, "backend": "gloo", "address": address or "in-process",
-                                     "meshes_per_rank": [o["graphs"] for o in outs]}
+                                     "meshes_per_rank": [o["graphs"] for o in outs],
+                                     "ray_start_s": round(t_run - t0, 3)}
     return result
