@@ -60,7 +60,7 @@ def main(argv=None) -> int:
     result = train_distributed(train_set, val_set, config, workers=2)
     wall = time.perf_counter() - t
     rows.append(row("2 Ray workers x 1 thread (gloo DDP)", result, wall,
-                    f"Ray start and actors {wall - result.seconds:.1f} s of the wall time"))
+                    f"Ray start and actors {result.model.metadata['distributed']['ray_start_s']:.1f} s"))
     print(rows[-1], file=sys.stderr, flush=True)
     table = md_table(["run", "epochs", "best epoch", "val F1 %", "val TPR %", "val FPR %", "training s", "wall s"],
                      [[r["label"], r["epochs"], r["best_epoch"], pct(r["val_f1"]), pct(r["val_tpr"]),
@@ -69,7 +69,9 @@ def main(argv=None) -> int:
         f"# Training on 1 process against 2 Ray workers: {args.train} demo creatures, {args.val} for validation",
         "", f"Recipe `fast` with a budget of {args.budget:g} s (`max_seconds`; no early stopping), the same data "
         "for every row; the kept epoch is the one of lowest validation loss. The 2-worker row's training time "
-        "starts when the actors start building their graphs; its wall time adds Ray's start.", "", table, "",
+        "starts when the actors start building their graphs (as the budget does); its wall time adds Ray's and the "
+        "actors' start. An epoch of the 2 workers is half the optimizer steps of one process's, each step "
+        "averaging the gradients of 2 meshes.", "", table, "",
         f"Machine: {machine_note()}", ""])
     write_table(args.name, text, {"rows": rows, "budget_s": args.budget})
     return 0

@@ -147,6 +147,20 @@ def run_batch(inputs, options: BatchOptions, progress: ProgressCallback | None =
     return result
 
 
+def check_address(address: str, timeout: float = 10.0) -> None:
+    """Refuse a ``HOST:PORT`` where nothing listens, at once (Ray itself retries for minutes). Other forms
+    (``auto``, ``ray://...``) are left to Ray."""
+    import socket
+
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit() or "/" in address:
+        return
+    try:
+        socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise GraphSeamError(f"--address {address}: no Ray cluster there ({exc.strerror or exc})") from None
+
+
 @contextmanager
 def ray_session(options: BatchOptions, todo: int):
     """``(ray, workers, info)``: Ray started in this process (stopped at the end) or connected to
@@ -162,6 +176,7 @@ def ray_session(options: BatchOptions, todo: int):
     if owned:
         common = {"log_to_driver": False, "logging_level": logging.ERROR, "namespace": "graphseam-batch"}
         if options.address:
+            check_address(options.address)
             try:
                 ray.init(address=options.address, **common)
             except (ConnectionError, RuntimeError, ValueError) as exc:

@@ -1,7 +1,9 @@
 """Writing glTF 2.0 (``.glb`` binary or ``.gltf`` JSON with an embedded base64 buffer): one node, one triangle
 primitive, vertices split where their corners' UVs differ so that reading the file back gives the same topology
 and seams. ``TEXCOORD_0`` stores ``(u, 1 - v)`` (glTF's v points down); ``NORMAL`` s are the area-weighted vertex
-normals of :func:`core.geometry.vertex_normals`, shared across UV splits so shading stays smooth.
+normals of :func:`core.geometry.vertex_normals`, shared across UV splits so shading stays smooth. The primitive
+has a default material (:data:`DEFAULT_MATERIAL`: light grey, rough, double-sided), since viewers such as three.js
+and trimesh show UVs only on a material.
 """
 
 from __future__ import annotations
@@ -18,6 +20,11 @@ from core.errors import MeshError
 from core.io.atomic import atomic_write_bytes
 from core.io.gltf_document import CHUNK_BIN, CHUNK_JSON, GLB_MAGIC
 from core.mesh import Mesh
+
+DEFAULT_MATERIAL = {"name": "GraphSeam", "doubleSided": True,
+                    "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0], "metallicFactor": 0.0,
+                                             "roughnessFactor": 1.0}}
+"""The material of every written primitive: a texture can be assigned to it in any viewer or DCC tool."""
 
 
 def split_corners(faces: np.ndarray, corner_uvs: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -84,7 +91,9 @@ def gltf_bytes(mesh: Mesh, corner_uvs: np.ndarray | None, binary: bool, normals:
         "scene": 0,
         "scenes": [{"nodes": [0]}],
         "nodes": [{"mesh": 0, "name": name}],
-        "meshes": [{"name": name, "primitives": [{"attributes": attributes, "indices": 0, "mode": 4}]}],
+        "meshes": [{"name": name, "primitives": [{"attributes": attributes, "indices": 0, "material": 0,
+                                                     "mode": 4}]}],
+        "materials": [DEFAULT_MATERIAL],
         "accessors": accessors,
         "bufferViews": views,
         "buffers": [buffer],

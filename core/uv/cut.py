@@ -41,6 +41,9 @@ class CutMesh:
         shell_of_vertex: ``(Vc,)`` int64 shell of each cut vertex (a cut vertex lies in exactly one shell).
         n_shells: number of shells.
         edge_to_source: ``(Ec,)`` int64 canonical source edge id of each cut-mesh edge (over ``topology.edges``).
+        diagonal: ``(Ec,)`` bool, the cut-mesh edges that lie on a triangulation diagonal of a source polygon
+            (``Mesh.diagonal_edges``), or None when the source has none. The extra cuts avoid them
+            (:mod:`core.uv.disc_cuts`), so a polygon mesh keeps its polygons and each polygon stays in one shell.
     """
 
     vertices: np.ndarray
@@ -50,6 +53,7 @@ class CutMesh:
     shell_of_vertex: np.ndarray
     n_shells: int
     edge_to_source: np.ndarray
+    diagonal: np.ndarray | None = None
 
     @cached_property
     def topology(self):
@@ -174,7 +178,8 @@ def cut_mesh(mesh: Mesh, seams: np.ndarray) -> CutMesh:
     edge_to_source[cut_topo.face_edges.reshape(-1)] = topo.face_edges.reshape(-1)
     cm = CutMesh(vertices=mesh.vertices[source_vertex], faces=cut_faces, source_vertex=source_vertex,
                  shell_of_face=shell_of_face, shell_of_vertex=shell_of_vertex, n_shells=int(n_shells),
-                 edge_to_source=edge_to_source)
+                 edge_to_source=edge_to_source,
+                 diagonal=mesh.diagonal_edges[edge_to_source] if mesh.diagonal_corners.any() else None)
     cm.__dict__["topology"] = cut_topo
     return cm
 

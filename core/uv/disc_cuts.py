@@ -3,6 +3,10 @@ handle loops of a shell of genus > 0 (tree-cotree), and relief slits from the bo
 
 Every function takes a :class:`~core.uv.cut.CutMesh` and returns cut-mesh edge ids (or source edge ids for
 :func:`relief_cuts`); :func:`core.uv.cut.make_discs` applies them.
+
+No cut runs along a polygon's triangulation diagonal while another way exists (:func:`priced`): a cut there would
+split the polygon between two sides of a seam, which no polygon file (OBJ, Blender) can hold, so the exported mesh
+would lose the polygon. The polygon edges alone always connect a polygon mesh, so the detour is short.
 """
 
 from __future__ import annotations
@@ -18,6 +22,18 @@ from core.mesh import Mesh
 
 if TYPE_CHECKING:
     from core.uv.cut import CutMesh
+
+
+DIAGONAL_PENALTY = 1e3
+"""A cut edge on a triangulation diagonal costs this many times its price: it is taken only where no path along
+polygon edges exists."""
+
+
+def priced(cut: CutMesh, edge_ids: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``weights`` of the cut-mesh edges ``edge_ids``, times :data:`DIAGONAL_PENALTY` on triangulation diagonals."""
+    if cut.diagonal is None:
+        return weights
+    return np.where(cut.diagonal[edge_ids], weights * DIAGONAL_PENALTY, weights)
 
 
 def edge_graph(n: int, edges: np.ndarray, weights: np.ndarray) -> sp.csr_matrix:
@@ -44,14 +60,19 @@ def closing_cut(cut: CutMesh, shell: int) -> list[int]:
     np.add.at(total, faces.reshape(-1), ang.reshape(-1))
     verts = unique(faces)
     centre = int(verts[np.argmax(2 * np.pi - total[verts])])
-    ring = unique(faces[(faces == centre).any(1)])
-    ring = ring[ring != centre]
     topo = cut.topology
     from core.mesh import edge_ids as _edge_ids
 
     class _M:  # edge_ids needs only .edges and .n_vertices
         edges = topo.edges
         n_vertices = len(v)
+
+    ring = unique(faces[(faces == centre).any(1)])
+    ring = ring[ring != centre]
+    if cut.diagonal is not None:  # cut along polygon edges where the vertex has two of them
+        spoke = _edge_ids(_M, np.stack([np.full(len(ring), centre), ring], 1))
+        along = ring[~cut.diagonal[spoke]]
+        ring = along if len(along) >= 2 else ring
 
     # Pick u, w: two ring vertices that are not joined by an edge (so the two cut edges do not bound a face).
     u = int(ring[0])
@@ -88,7 +109,7 @@ def handle_cuts(cut: CutMesh, shell: int, connect_boundaries: bool = False) -> l
     ie = np.flatnonzero(interior)
     ends = node[topo.edges[ie]]
     length = np.linalg.norm(cut.vertices[topo.edges[ie, 0]] - cut.vertices[topo.edges[ie, 1]], axis=1)
-    length = np.maximum(length, 1e-12)
+    length = priced(cut, ie, np.maximum(length, 1e-12))
     # Keep the shortest edge of each contracted vertex pair (contraction makes parallel edges), for the tree.
     lo, hi = ends.min(1), ends.max(1)
     order = np.lexsort((length, hi, lo))
@@ -157,7 +178,7 @@ def relief_cuts(mesh: Mesh, cut: CutMesh, shells: np.ndarray) -> np.ndarray:
         bverts = unique(e[in_shell & ct.boundary])
         if not len(bverts) or not inner.any():
             continue
-        g = edge_graph(n_v, e[inner], np.maximum(lengths[inner], 1e-12))
+        g = edge_graph(n_v, e[inner], priced(cut, np.flatnonzero(inner), np.maximum(lengths[inner], 1e-12)))
         dist, pred = dijkstra(g, indices=bverts, min_only=True, return_predecessors=True)[:2]
         verts = np.flatnonzero(cut.shell_of_vertex == s)
         d = dist[verts]

@@ -20,7 +20,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from core.arrays import unique
-from core.uv.disc_cuts import edge_graph
+from core.uv.disc_cuts import edge_graph, priced
 from core.uv.distortion import face_distortion, shell_figures
 
 if TYPE_CHECKING:
@@ -140,8 +140,8 @@ def _price_graph(cut: CutMesh, inner: np.ndarray, d_f: np.ndarray, w_f: np.ndarr
     if probabilities is not None:
         p = np.clip(np.asarray(probabilities, dtype=np.float64)[cut.edge_to_source[inner]], 0.0, 1.0)
         price = price * (1.0 - PROBABILITY_DISCOUNT * p)
-    g = edge_graph(len(cut.vertices), e, np.maximum(price, 1e-12 * max(float(price.max()), 1e-300)))
-    return g, d_e
+    price = priced(cut, inner, np.maximum(price, 1e-12 * max(float(price.max()), 1e-300)))
+    return edge_graph(len(cut.vertices), e, price), d_e
 
 
 def _chords(cut: CutMesh, inner: np.ndarray, d_e: np.ndarray, on_b: np.ndarray, shells: np.ndarray) -> np.ndarray:
@@ -153,7 +153,8 @@ def _chords(cut: CutMesh, inner: np.ndarray, d_e: np.ndarray, on_b: np.ndarray, 
     cand = np.flatnonzero(ok)
     if not len(cand):
         return np.zeros(0, dtype=np.int64)
-    cand = cand[np.lexsort((d_e[cand], sv[cand]))]
+    polygon_edge = np.ones(len(cand), dtype=bool) if cut.diagonal is None else ~cut.diagonal[inner[cand]]
+    cand = cand[np.lexsort((d_e[cand], polygon_edge, sv[cand]))]  # the last per shell: a polygon edge if any
     last = np.r_[sv[cand][1:] != sv[cand][:-1], True]
     return inner[cand[last]]
 
@@ -206,8 +207,26 @@ def split_in_two(cut: CutMesh, shell: int) -> np.ndarray:
         g = sp.coo_matrix((w, (np.r_[f1, f2], np.r_[f2, f1])), shape=(len(fids),) * 2).tocsr()
         dist.append(dijkstra(g, indices=seed))
     label = (dist[1] < dist[0]).astype(np.int64)
+    label = _whole_polygons(cut, inner, f1, f2, label, dist[1] - dist[0], (a, b))
     label = _keep_seed_components(label, f1, f2, (a, b))
     return unique(cut.edge_to_source[inner[label[f1] != label[f2]]])
+
+
+def _whole_polygons(cut: CutMesh, inner, f1, f2, label, margin, seeds: tuple) -> np.ndarray:
+    """``label`` with every polygon (faces joined across a triangulation diagonal) on one side: the side its
+    faces are nearer to on the whole (``margin`` = distance to seed b less distance to seed a, summed over
+    the polygon: negative puts it with b, label 1). Unchanged when the seeds would share a
+    polygon's side."""
+    if cut.diagonal is None:
+        return label
+    on_diag = cut.diagonal[inner]
+    n = len(label)
+    g = sp.coo_matrix((np.ones(int(on_diag.sum())), (f1[on_diag], f2[on_diag])), shape=(n, n))
+    _, poly = connected_components(g, directed=False)
+    side = (np.bincount(poly, weights=np.where(np.isfinite(margin), margin, 0.0)) < 0).astype(np.int64)
+    out = side[poly]
+    out[poly == poly[seeds[0]]], out[poly == poly[seeds[1]]] = 0, 1
+    return out if poly[seeds[0]] != poly[seeds[1]] else label
 
 
 def _keep_seed_components(label: np.ndarray, f1: np.ndarray, f2: np.ndarray, seeds: tuple) -> np.ndarray:

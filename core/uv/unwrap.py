@@ -307,6 +307,7 @@ def _bound_distortion(work: _Work, probabilities: np.ndarray | None) -> None:
             last[key] = float(excess[s])
             if stalled[key] >= STALL_ROUNDS:
                 split.append(s)
+                del stalled[key], last[key]  # the half that keeps this key starts afresh
         slit = np.setdiff1d(shells, split)
         paths = np.clip(np.floor(excess[slit]), 1, MAX_PATHS).astype(np.int64)
         more = [distortion_paths(work.cut, per_face, slit, probabilities, paths)] if len(slit) else []

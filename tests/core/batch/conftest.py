@@ -5,6 +5,7 @@ this starts is stopped by its id at the end, which stops the cluster's processes
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -106,3 +107,4 @@ def ray_cluster():
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)  # the session this fixture created for it
             proc.wait(timeout=30)
+        shutil.rmtree(temp, ignore_errors=True)

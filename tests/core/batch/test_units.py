@@ -3,6 +3,7 @@ refusal of bad arguments (exit 2, one line naming the file, before Ray starts)."
 
 from __future__ import annotations
 
+import socket
 import struct
 import zlib
 
@@ -101,11 +102,18 @@ def test_summary_csv_and_html_list_every_asset(tmp_path):
     assert page.count("<tr class=") == 2 and "addEventListener('click'" in page
 
 
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]  # nothing listens once it is closed
+
+
 def test_bad_arguments_are_one_line_and_exit_2(tmp_path, model_dir):
     cube = write_cube(tmp_path / "a.obj")
     cases = [([tmp_path / "nope.obj", "--model", model_dir], "nope.obj: file not found"),
              ([cube, "--model", tmp_path / "no_model"], "no_model: model folder not found"),
-             ([cube, "--model", model_dir, "--workers", "0"], "--workers must be")]
+             ([cube, "--model", model_dir, "--workers", "0"], "--workers must be"),
+             ([cube, "--model", model_dir, "--address", f"127.0.0.1:{_closed_port()}"], "no Ray cluster there")]
     for args, message in cases:
         proc = run_cli("batch", *args, "--out", tmp_path / "out", timeout=120)
         assert proc.returncode == 2, proc.stderr

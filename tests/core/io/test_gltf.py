@@ -57,6 +57,20 @@ def test_round_trip_keeps_vertices_faces_and_seams(tmp_path, suffix):
     pos = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]
     assert pos["count"] == 30
     assert sorted(doc["meshes"][0]["primitives"][0]["attributes"]) == ["NORMAL", "POSITION", "TEXCOORD_0"]
+    # A default material, so viewers that show UVs only on a material (three.js, trimesh) show them.
+    material = doc["materials"][doc["meshes"][0]["primitives"][0]["material"]]
+    assert material["pbrMetallicRoughness"]["baseColorFactor"] == [0.8, 0.8, 0.8, 1.0] and material["doubleSided"]
+
+
+def test_trimesh_reads_the_written_uvs_through_the_material(tmp_path):
+    import trimesh  # a dependency (pyproject.toml)
+
+    m = seam_grid(4)
+    write_gltf(tmp_path / "grid.glb", m)
+    scene = trimesh.load(tmp_path / "grid.glb")
+    geometry = next(iter(scene.geometry.values()))
+    assert isinstance(geometry.visual, trimesh.visual.TextureVisuals) and geometry.visual.uv.shape == (30, 2)
+    assert geometry.visual.material is not None
 
 
 def test_write_without_uvs_and_without_normals(tmp_path):

@@ -194,6 +194,26 @@ def test_a_cut_through_a_diagonal_writes_that_polygon_as_triangles(tmp_path):
     np.testing.assert_allclose(back.corner_uvs, corner_uvs, atol=1e-8)
 
 
+def test_quads_split_along_the_longer_diagonal_are_written_as_triangles(tmp_path):
+    # A generated mesh (the demo creatures) may split a quad along its longer diagonal; a reader splits it along
+    # the shorter one, so such a quad is written as its two triangles and the mesh reads back with the same edges.
+    positions = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0], [4, 0, 0], [4, 1, 0]], dtype=float)
+    # quad 0-1-2-3 split along 0-2 (its diagonals are equal: either is the reader's), quad 1-4-5-2 along 1-5 and
+    # then made longer by moving 5 away: 1-5 is the longer diagonal.
+    positions[5] = [5, 1.5, 0]
+    faces = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    diag = np.zeros((4, 3), dtype=bool)  # corner k is the edge faces[f, k] -> faces[f, k + 1]
+    diag[0, 2] = diag[1, 0] = diag[2, 2] = diag[3, 0] = True  # 2->0, 0->2, 5->1, 1->5
+    mesh = Mesh(positions, faces, diagonal_corners=diag)
+    assert int(mesh.diagonal_edges.sum()) == 2
+    text = mesh_obj_text(mesh, polygons=True)
+    sizes = [len(line.split()) - 1 for line in text.splitlines() if line.startswith("f ")]
+    assert sorted(sizes) == [3, 3, 4]
+    (tmp_path / "back.obj").write_text(text)
+    back = read_obj(tmp_path / "back.obj")
+    assert back.faces.tolist() == mesh.faces.tolist() and back.edges.tolist() == mesh.edges.tolist()
+
+
 def test_polygons_without_uvs_and_meshes_without_polygons(tmp_path):
     positions, polygons, _, _ = grid_polygons(3)
     (tmp_path / "bare.obj").write_text(obj(positions, polygons))

@@ -139,10 +139,9 @@ def test_female_generic_unwrap_export_keeps_the_quads(tmp_path):
     export_uv_map(tmp_path / "female.obj", mesh, r)
     back = load_mesh(tmp_path / "female.obj")
     sizes = np.diff(mesh_polygons(back)[2])
-    # A quad stays a quad unless the unwrap cut its diagonal (then its two triangles are written, so the map is
-    # exactly the unwrap's).
-    cut_quads = int((r.seams_used & mesh.diagonal_edges).sum())
-    assert int((sizes == 4).sum()) == 13866 - cut_quads and int((sizes == 3).sum()) == 2 * cut_quads
+    # The unwrap's extra cuts (distortion, discs) run along polygon edges only, so every quad stays a quad.
+    assert len(r.added_cut_edges) and not (r.seams_used & mesh.diagonal_edges).any()
+    assert int((sizes == 4).sum()) == 13866 and not (sizes == 3).any()
     assert np.array_equal(back.faces, mesh.faces)
     assert np.array_equal(back.uv_seams, r.seams_used)
     assert shell_labels(back, back.uv_seams)[0] == r.report["shells"]
