@@ -1,6 +1,7 @@
-"""Recipes for the bundled default model (resources/models/default), side by side on the demo family.
+"""Recipes for a demo-family model side by side (the bundled default model until 2026-12-17; it is now the
+MakeHuman model of ``scripts/train_default_model.py``, measured by ``bench.bench_bundled_model``).
 
-Each recipe is trained by ``scripts/train_default_model.py``'s own function (fixed epochs, seeded: reproducible),
+Each recipe is trained by ``scripts/train_demo_model.py``'s own function (fixed epochs, seeded: reproducible),
 on the same 24 demo creatures, selected on the same 3 and measured on the same 3 held-out creatures: raw detection at
 threshold 0.5, then the seams after post-processing with the core defaults and with the settings ``core.seams.tuning``
 chose on the validation creatures, against the creatures' labels (micro TPR / FPR / F1, mean area distortion and
@@ -9,8 +10,8 @@ creature. Usage::
 
     nice -n 10 python -m bench.bench_default_model [--recipes bundled-2026-12,tuned-32x3]
 
-Every candidate is a variation of a named recipe of ``core.learn.recipes``; ``tuned-32x6`` is ``recipes.bundled()``,
-what scripts/default_model_config.json trains. Post-processing goes through ``core.pipeline``.
+Every candidate is a variation of a named recipe of ``core.learn.recipes``; ``tuned-32x6`` is ``recipes.demo()``,
+what scripts/demo_model_config.json trains. Post-processing goes through ``core.pipeline``.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from core.learn.predict import predict
 from core.pipeline import seams_from_probabilities
 from core.seams import tuning as pp_tuning
 from core.seams.postprocess import PostprocessParams
-from scripts.train_default_model import DEFAULT_CONFIG, train_default
+from scripts.train_demo_model import DEFAULT_CONFIG, train_default
 
 DEMO_SPLIT = {"seed": 0, "train": 24, "val": 3, "test": 3}
 _FAST = recipes.fast()
@@ -48,7 +49,7 @@ def tuned_recipe(hidden: int = 32, layers: int = 3, epochs: int = 80) -> dict:
     """The MH10000 tuned recipe (``core.learn.recipes.tuned``: Fourier positions, edge direction, cosine schedule
     over a fixed number of epochs, kept epoch by validation F1, seam weight 2, dropout 0.2) at the app's width, on
     the bundled model's demo split, with the post-processing settings tuned on the validation creatures. At 6 x 32
-    over 80 epochs it is ``recipes.bundled()``."""
+    over 80 epochs it is ``recipes.demo()``."""
     config = replace(recipes.tuned(layers=layers, hidden=hidden), max_epochs=epochs, patience=epochs)
     return {"demo": dict(DEMO_SPLIT), "train": config.to_dict(), "tune": True}
 
@@ -100,7 +101,7 @@ def main(argv=None) -> None:
     ap.add_argument("--recipes", help=f"comma-separated (default: all of {', '.join(RECIPES)})")
     ap.add_argument("--out", default="default_model")
     args = ap.parse_args(argv)
-    torch.set_num_threads(2)  # what scripts/train_default_model.py uses
+    torch.set_num_threads(2)  # what scripts/train_demo_model.py uses
     t0 = time.perf_counter()
     results = [measure(n, RECIPES[n]) for n in (args.recipes.split(",") if args.recipes else RECIPES)]
     lab = results[0]["labels"]
@@ -124,7 +125,7 @@ def main(argv=None) -> None:
               "", "| recipe | epochs (kept) | train s | predict ms |", "|---|---|---|---|"]
     lines += [f"| {r['name']} | {r['epochs']} ({r['best_epoch']}) | {r['training_seconds']:.0f} | "
               f"{r['predict_ms']:.0f} |" for r in results]
-    lines += ["", f"The bundled model's recipe (scripts/default_model_config.json) is: **{chosen}**.", "",
+    lines += ["", f"The demo recipe (scripts/demo_model_config.json) is: **{chosen}**.", "",
               f"Whole run: {time.perf_counter() - t0:.0f} s.", ""]
     write_table(args.out, "\n".join(lines), {"results": results, "machine": machine_line()})
 

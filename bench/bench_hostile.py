@@ -46,22 +46,39 @@ CLASSES = [
      [("test_writes", ("test_kill_9",))]),
     ("8. Permissions", "outputs were 0600 whatever the umask; an overwritten 0644 file became 0600",
      [("test_writes", ("test_modes",))]),
+    ("9. Valid OBJ refused", "a UTF-8 BOM, a \\ line continuation, a # comment at the end of an f line",
+     [("test_obj", ("test_bom_continuations", "test_errors_after_a_continuation"))]),
     ("10. Small findings", "schema_version true accepted; a 5000-digit index echoed; torch's weights_only advice "
      "repeated; post-processing errors did not name the model folder",
      [("test_sidecars", ("test_json_depth", "test_long_numbers", "test_hostile_sidecars_are_one_short_error[schema")),
       ("test_model_folders", ("test_weights_refusal", "test_a_bad_model_json_is_one_error_naming_the_folder_and_the_"
                                                       "field[pp_", "test_a_bad_model_json_is_one_error_naming_the_"
                                                                    "folder_and_the_field[schema_true"))]),
+    ("10. A 3M-face mesh over 10 vertices", "unwrap --model did not finish in 120 s / 6 GB",
+     [("test_degenerate_meshes", ("",))]),
+    ("11. Continuous editing never autosaved", "12 edits 0.5 s apart, then kill -9: all lost",
+     [("test_crash_recovery", ("",)), ("test_keeping_edits", ("test_autosave",))]),
+    ("12. Closing discards edits", "no prompt on close, No deleted the recovery, Yes opened another mesh silently",
+     [("test_keeping_edits", ("test_save_labels", "test_a_mesh_without_a_file", "test_a_labels_file",
+                              "test_closing", "test_the_close_question", "test_no_to_the", "test_a_recovery",
+                              "test_opening_another"))]),
+    ("13. Window stalls during a retrain", "107-157 ms while the artist edits (target 100 ms): the measured "
+     "stalls are in bench/results/gui.md", [("test_keeping_edits", ("test_a_label_edit", "test_throttle"))]),
     ("Fuzz sample", "300 mutated real files in the suite (the full run is below)",
      [("test_fuzz_sample", ("",))]),
 ]
 
 
+TEST_PATHS = ("tests/core/hostile", "tests/core/io/test_obj.py", "tests/gui/test_crash_recovery.py",
+              "tests/gui/test_keeping_edits.py")
+"""Where the classes' tests live: the hostile corpus, the OBJ reader's, and the app's edit-keeping ones."""
+
+
 def run_tests() -> dict[tuple[str, str], dict]:
-    """``{(module, test name): {"outcome", "seconds", "message"}}`` of a pytest run of tests/core/hostile."""
+    """``{(module, test name): {"outcome", "seconds", "message"}}`` of a pytest run of :data:`TEST_PATHS`."""
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "hostile.xml"
-        subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/core/hostile",
+        subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *TEST_PATHS,
                         f"--junitxml={xml}"], cwd=ROOT, capture_output=True, text=True)
         root = ET.parse(xml).getroot()
     out = {}
@@ -104,9 +121,10 @@ def fuzz_rows(summary: dict) -> list:
 def report(class_table: tuple | None, summary: dict, seconds: float, args) -> str:
     parts = ["# Hostile inputs: classes and loader fuzz", ""]
     if class_table is not None:
-        parts += ["Each class of the issue, the tests of `tests/core/hostile/` that hold it (run here by this script; "
-                  "every command-line case runs in a subprocess under a 2 GiB RLIMIT_AS and an alarm, and must end "
-                  "with exit status 2, one line on stderr, no traceback):", "",
+        parts += ["Each class of the issue, the tests that hold it (`tests/core/hostile/`, the OBJ reader's and the "
+                  "app's edit-keeping tests), run here by this script (every command-line case runs in a "
+                  "subprocess under a 2 GiB RLIMIT_AS and an alarm, and must end with exit status 2, one line on "
+                  "stderr, no traceback):", "",
                   md_table(["class", "found", "tests", "result", "s"], class_table[0]), ""]
     findings = "\n".join(f"- {f['format']} `{f['seed']}` mutation {f['mutation']}: **{f['outcome']}** {f['detail']}"
                          for f in summary["findings"]) or "- none"

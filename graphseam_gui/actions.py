@@ -21,9 +21,16 @@ class ActionSpec:
 
 ACTIONS: tuple[ActionSpec, ...] = (
     ActionSpec("open_mesh", "&File", "&Open mesh...", "open_mesh_dialog", "Ctrl+O", tip="OBJ, PLY, glTF or GLB"),
-    ActionSpec("open_demo", "&File", "Open &demo character", "open_demo", "Ctrl+D"),
+    ActionSpec("open_example", "&File", "Open &example character", "open_first_launch", "Ctrl+D"),
+    ActionSpec("open_demo", "&File", "Open &procedural creature", "open_demo"),
     ActionSpec("open_model", "&File", "Open &model folder...", "open_model_dialog", "Ctrl+M"),
     ActionSpec("open_style_set", "&File", "Open &style set folder...", "open_style_set_dialog"),
+    ActionSpec("save_labels", "&File", "&Save labels", "save_labels", "Ctrl+S",
+               tip="the seam labels sidecar beside the mesh file (<mesh>.seams.json), read back when it is opened"),
+    ActionSpec("save_labels_as", "&File", "Save mesh and labels &as...", "save_labels_as_dialog", "Ctrl+Shift+S",
+               tip="the mesh as OBJ with its labels sidecar beside it"),
+    ActionSpec("recover", "&File", "Re&cover edits...", "recover_dialog",
+               tip="unsaved edits kept from earlier sessions, discarded or replaced meshes"),
     ActionSpec("export_uv", "&File", "&Export UV map...", "export_uv_dialog", "Ctrl+E", tip="OBJ or glTF"),
     ActionSpec("export_report", "&File", "Export &report...", "export_report_dialog", "Ctrl+Shift+E"),
     ActionSpec("screenshot", "&File", "Save screens&hot...", "screenshot_dialog"),

@@ -42,9 +42,9 @@ def build_window(mesh_path: str | None = None, model_dir: str | None = None, int
     if not restored:
         if mesh_path:
             if not window.open_path(mesh_path, wait=True):
-                window.open_demo()
+                window.open_first_launch()
         else:
-            window.open_demo()
+            window.open_first_launch()
     return window
 
 

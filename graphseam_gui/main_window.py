@@ -1,7 +1,9 @@
 """The main window: 3D view | UV view, controls and stats on the right, the style set on the left.
 
 It wires the action table to handlers, shows errors in a dialog (the window stays usable), accepts dropped mesh
-files, and autosaves seam edits for crash recovery.
+files, and keeps the artist's seam edits (:mod:`graphseam_gui.keeper`: autosave within a second, File > Save labels,
+a Save / Discard / Cancel prompt on close, the restore offer and File > Recover). Every question the window asks goes
+through one ``ask_*`` method, which tests stub; a window that is not ``interactive`` never blocks on one.
 """
 
 from __future__ import annotations
@@ -12,14 +14,16 @@ from pathlib import Path
 
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from core.seams import edits
 from core.errors import GraphSeamError
 from core.io import MESH_SUFFIXES
+from core.resources import first_launch_mesh
 
 from . import pipeline, recovery
 from .actions import ACTIONS
 from .controls import ControlsPanel, StatsPanel
-from .document import Document
+from .keeper import EditKeeper
+from .questions import Questions
+from .responsive import AppDocument, smooth_panels
 from .style_model import StyleSetModel
 from .style_panel import StylePanel
 from .tools import ToolController
@@ -27,20 +31,20 @@ from .uv_view import UVView
 from .workers import ProcessWorker, process_events_until
 from .view3d import MeshView
 
-AUTOSAVE_MS = 1000
 DEMO_SEED = 0
 _DEMO_CACHE: dict = {}  # the demo is generated (about a second); meshes are never modified in place
 
 
-class MainWindow(QtWidgets.QMainWindow):
+class MainWindow(QtWidgets.QMainWindow, Questions):
     def __init__(self, interactive: bool = True, style_root: str | Path | None = None, parent=None):
         super().__init__(parent)
         self.interactive = interactive
         self.errors: list[str] = []
         self.mesh_key = ""
-        self.setWindowTitle("GraphSeam")
+        self.setWindowTitle("GraphSeam[*]")
         self.setAcceptDrops(True)
-        self.doc = Document(self)
+        self.doc = AppDocument(self)
+        self.keeper = EditKeeper(self)
         self.tools = ToolController(self.doc, self)
         self._exports = ProcessWorker(self, name="graphseam-export")  # started on the first export
         self.style = StyleSetModel(self.doc, parent=self)
@@ -75,11 +79,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.doc.settings_changed.connect(self._sync_checks)
         self.tools.tool_changed.connect(self._sync_checks)
         self.doc.model_changed.connect(self._on_model)
-        self.doc.undo_stack.indexChanged.connect(lambda _i: self._autosave_timer.start())
-        self._autosave_timer = QtCore.QTimer(self)
-        self._autosave_timer.setSingleShot(True)
-        self._autosave_timer.setInterval(AUTOSAVE_MS)
-        self._autosave_timer.timeout.connect(self.autosave)
+        self.doc.undo_stack.cleanChanged.connect(self._on_clean_changed)  # a method: gone with the window
+        self.panels = smooth_panels(self)
         self.style.open(style_root or recovery.app_home() / "style_set")
         self.resize(1600, 1000)
         # ~580k objects (torch, VTK, Qt, numpy modules) exist by now and live as long as the app; a full garbage
@@ -134,6 +135,20 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _on_opened(self, path: str) -> None:
         self.mesh_key = str(Path(path).resolve())
+
+    def _key_of_current_mesh(self) -> str:
+        """The recovery key of the document's mesh: its file, ``demo:<seed>``, or "" (a mesh with neither)."""
+        doc = self.doc
+        if doc.mesh_path is not None:
+            return str(Path(doc.mesh_path).resolve())
+        return f"demo:{DEMO_SEED}" if doc.mesh is _DEMO_CACHE.get(DEMO_SEED) else ""
+
+    def open_first_launch(self) -> None:
+        """Open the first-launch character (a CC0 MakeHuman body, ``core.resources.first_launch_mesh``) with its
+        artist seams as labels; the procedural demo creature when it is missing or does not open."""
+        path = first_launch_mesh()
+        if not (path.is_file() and self.open_path(path, wait=True)):
+            self.open_demo()
 
     def open_demo(self) -> None:
         try:
@@ -304,51 +319,59 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _on_mesh(self) -> None:
         mesh = self.doc.mesh
-        self.setWindowTitle(f"GraphSeam - {Path(mesh.name).name}")
+        self.mesh_key = self._key_of_current_mesh()
+        self.setWindowTitle(f"GraphSeam - {Path(mesh.name).name}[*]")
+        self.setWindowModified(False)
         self._sync_checks()
+
+    def _on_clean_changed(self, clean: bool) -> None:
+        self.setWindowModified(not clean)  # the title's "*"
 
     def _on_model(self) -> None:
         d = self.doc.model_dir
         self.doc.status.emit(f"model: {d if d else 'none'}")
 
-    # --- crash recovery ----------------------------------------------------------------------------------------
+    # --- keeping the edits (graphseam_gui.keeper) ----------------------------------------------------------------
 
-    def autosave(self) -> None:
-        doc = self.doc
-        if doc.mesh is None or doc.labels is None or not self.mesh_key:
+    def save_labels(self, mesh_path: str | Path | None = None) -> bool:
+        """File > Save labels: the labels sidecar beside the mesh file (asked for when the mesh has none)."""
+        return self.keeper.save_labels(mesh_path)
+
+    def save_labels_as_dialog(self) -> bool:
+        path = self.ask_mesh_path()
+        return bool(path) and self.keeper.save_labels(path)
+
+    def autosave(self) -> bool:
+        """Write the newest edits to the recovery file now (the autosave does it within a second anyway)."""
+        return self.keeper.flush()
+
+    def offer_recovery(self, requested: str | Path | None = None) -> bool:
+        """If a previous session left unsaved edits, say whose they are and offer them back (as one undoable step);
+        ``requested``: a mesh named on the command line. Edits not restored are kept (File > Recover)."""
+        return self.keeper.offer_recovery(requested)
+
+    def recover(self, path: str | Path) -> bool:
+        return self.keeper.recover(path)
+
+    def recover_dialog(self) -> None:
+        """File > Recover edits: the kept recovery files, newest first; the chosen one is restored."""
+        kept = recovery.kept_recoveries()
+        if not kept:
+            self.doc.status.emit(f"no kept edits in {recovery.recovery_dir()}")
             return
-        if doc.undo_stack.isClean():
-            recovery.clear_recovery()
-        else:
-            recovery.save_recovery(self.mesh_key, doc.mesh, doc.labels)
-
-    def offer_recovery(self) -> bool:
-        """If a previous session left unsaved edits, ask whether to restore them (as one undoable step)."""
-        saved = recovery.load_recovery()
-        if saved is None:
-            return False
-        answer = QtWidgets.QMessageBox.question(
-            self, "GraphSeam", f"GraphSeam did not close cleanly. Restore the unsaved seam edits on "
-                               f"{saved.mesh_key}?")
-        if answer != QtWidgets.QMessageBox.Yes:
-            recovery.clear_recovery()
-            return False
-        if saved.mesh_key.startswith("demo:"):
-            self.open_demo()
-        elif not self.open_path(saved.mesh_key, wait=True):
-            return False
-        if not saved.matches(self.doc.mesh):
-            self.show_error(f"{saved.mesh_key}: the mesh changed since the edits were saved; not restored")
-            return False
-        return self.doc.push_edit(edits.replace_labels(self.doc.mesh, self.doc.editable_labels(), saved.labels,
-                                                       "restore unsaved edits"))
+        path = self.choose_recovery(kept)
+        if path is not None:
+            self.recover(path)
 
     def closeEvent(self, event) -> None:
+        if not self.keeper.confirm_close():
+            event.ignore()
+            return
+        self.keeper.shutdown()  # unsaved (discarded) edits are kept aside; the session's recovery file goes
         self.style.shutdown()
         self.wait_exports(600000)  # an export in progress is the user's file: let it finish
         self._exports.stop()
         self.doc.shutdown()
-        recovery.clear_recovery()  # a clean exit: nothing to recover
         self.view3d.close()
         self.uv_view.close()
         super().closeEvent(event)

@@ -21,7 +21,9 @@ COMMAND_MODULES += ("batch",)  # a whole library on Ray, resumable (docs/batch.m
 def build_parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
     parser = argparse.ArgumentParser(prog="graphseam", description="Learn an artist's UV seam style and apply it.")
     parser.add_argument("--quiet", action="store_true", help="no progress bars or warnings")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    # Not required=True: a bare ``graphseam`` is caught in :func:`run`, which lists the commands (exit status 2).
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND",
+                                help="the command to run (graphseam COMMAND --help lists its options)")
     for name in COMMAND_MODULES:
         importlib.import_module(f"{__name__}.{name}").register(sub)
     return parser, sub
@@ -55,8 +57,13 @@ def _run_command(args) -> int:
 def run(parser: argparse.ArgumentParser, argv=None) -> int:
     """Parse ``argv`` and run the command. Every failure the user can act on is one line on stderr and exit
     status 2: a :class:`GraphSeamError` (bad input, a write that failed), an ``OSError`` no reader or writer
-    turned into one, memory running out or input nested too deeply; Ctrl-C is exit 130."""
+    turned into one, memory running out or input nested too deeply; Ctrl-C is exit 130. No command at all prints
+    the help (usage and the list of commands) on stderr, exit status 2."""
     args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        print(f"{parser.prog}: error: no command given; choose one of those above", file=sys.stderr)
+        return 2
     with warnings.catch_warnings():
         if args.quiet:
             warnings.simplefilter("ignore")

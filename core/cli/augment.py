@@ -10,13 +10,13 @@ from core.cli.progressbar import ProgressBar
 
 def register(sub) -> None:
     p = sub.add_parser("augment", help="noisy copies of a labelled mesh (UV seams unchanged)")
-    p.add_argument("mesh")
+    p.add_argument("mesh", help="the mesh file (.obj, .ply, .gltf or .glb)")
     p.add_argument("--group", help="OBJ group to take (e.g. body)")
     p.add_argument("--copies", type=int, required=True, help="number of copies")
     p.add_argument("--fraction", type=float, required=True, help="share of vertices moved in each copy, 0..1")
     p.add_argument("--mean", type=float, default=0.0, help="noise mean, in mean edge lengths (default 0)")
     p.add_argument("--std", type=float, required=True, help="noise standard deviation, in mean edge lengths")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="random seed (copy i depends only on seed and i; default 0)")
     p.add_argument("--out", required=True, help="output folder (<name>_aug_000.obj ...)")
     p.set_defaults(func=run)
 

@@ -20,7 +20,8 @@ def register(sub) -> None:
     p.add_argument("--address", default=None,
                    help="an existing Ray cluster (HOST:PORT of its head); default: Ray started in this process")
     p.add_argument("--format", choices=("obj", "glb"), default="obj", help="UV map file format (default obj)")
-    p.add_argument("--quality", choices=("preview", "final"), default="final")
+    p.add_argument("--quality", choices=("preview", "final"), default="final",
+                   help="preview: LSCM only, quick; final (default): LSCM then SLIM, no flipped faces")
     p.add_argument("--timeout", type=float, default=600.0,
                    help="seconds one asset may take before its worker is stopped (default 600; 0 = none)")
     p.add_argument("--memory-limit", type=float, default=4096.0, metavar="MB",

@@ -29,7 +29,7 @@ JSON stays short."""
 
 def register(sub) -> None:
     p = sub.add_parser("blender", help="the Blender add-on's protocol: files in, JSON out (docs/blender.md)")
-    actions = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+    actions = p.add_subparsers(dest="action", metavar="ACTION", required=True, help="the protocol action")
     v = actions.add_parser("version", help="print the protocol version as JSON")
     v.set_defaults(func=run_version)
 
@@ -46,7 +46,8 @@ def register(sub) -> None:
 
     un = actions.add_parser("unwrap", help="flatten and pack the exchange mesh cut at its seams")
     _common(un)
-    un.add_argument("--quality", choices=("preview", "final"), default="final")
+    un.add_argument("--quality", choices=("preview", "final"), default="final",
+                    help="preview: LSCM only, quick; final (default): LSCM then SLIM, no flipped faces")
     un.set_defaults(func=_recording(run_unwrap))
 
     ad = actions.add_parser("add", help="add the exchange mesh with its seams to a style set")

@@ -129,7 +129,7 @@ def read_exchange(path: str | Path) -> Exchange:
     name = str(doc.get("name") or path.stem)
     mesh = triangulate_polygons(name, positions.reshape(-1, 3), np.zeros((0, 2)), polys, [None] * len(polys),
                                 [0] * len(polys), (name,))
-    mesh = validate_mesh(mesh, name)
+    mesh = validate_mesh(mesh, name, drop_duplicates=False)
     triangle_polygon = np.repeat(np.arange(len(sizes)), sizes - 2)
     if len(triangle_polygon) != mesh.n_faces:
         raise MeshError(path, "a polygon repeats a vertex (run Mesh > Clean Up > Merge by Distance in Blender)")

@@ -7,12 +7,12 @@ from core.cli.progressbar import ProgressBar
 
 def register(sub) -> None:
     p = sub.add_parser("dataset", help="build a dataset (mh10000: the counterpart of the paper's CG10000)")
-    p.add_argument("name", choices=["mh10000"])
+    p.add_argument("name", choices=["mh10000"], help="the dataset to build: mh10000 (MakeHuman bodies)")
     p.add_argument("--out", required=True, help="output folder (train/ val/ test/ records/ manifest.json)")
     p.add_argument("--data", help="the shared data folder with makehuman/ (default: ../shared/data)")
     p.add_argument("--count", type=int, default=99, help="bodies (default 99: 93 train, 3 val, 3 test)")
     p.add_argument("--faces", type=int, default=10000, help="faces per body after decimation (default 10000)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="random seed (body i depends only on seed and i; default 0)")
     p.add_argument("--workers", type=int, default=1, help="parallel worker processes (default 1)")
     p.set_defaults(func=run)
 

@@ -9,10 +9,11 @@ from core.cli.progressbar import ProgressBar
 
 def register(sub) -> None:
     p = sub.add_parser("decimate", help="decimate a labelled mesh to N faces keeping its UV seams and shells")
-    p.add_argument("mesh")
+    p.add_argument("mesh", help="the mesh file (.obj, .ply, .gltf or .glb)")
     p.add_argument("--group", help="OBJ group to take (e.g. body)")
     p.add_argument("--faces", type=int, required=True, help="target number of triangles")
-    p.add_argument("--seed", type=int, default=0, help="seed of the collapse-order jitter (tessellation varies)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the collapse-order jitter (tessellation varies; default 0)")
     p.add_argument("--out", required=True, help="output .obj")
     p.set_defaults(func=run)
 

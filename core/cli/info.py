@@ -26,7 +26,7 @@ def mesh_info(mesh: Mesh) -> dict:
 
 def register(sub) -> None:
     p = sub.add_parser("info", help="vertices, faces, edges, seams, shells of a mesh")
-    p.add_argument("mesh")
+    p.add_argument("mesh", help="the mesh file (.obj, .ply, .gltf or .glb)")
     p.add_argument("--group", help="OBJ group to take (e.g. body)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)

@@ -10,7 +10,7 @@ from core.io.atomic import atomic_path
 
 def register(sub) -> None:
     p = sub.add_parser("predict", help="seam probabilities of a mesh from a trained model")
-    p.add_argument("mesh")
+    p.add_argument("mesh", help="the mesh file (.obj, .ply, .gltf or .glb)")
     p.add_argument("--model", required=True, help="model folder written by `graphseam train`")
     p.add_argument("--out", required=True, help="output .npz (keys: probabilities (E,), edges (E,2))")
     p.add_argument("--group", help="OBJ group to take (e.g. body)")

@@ -19,9 +19,7 @@ def register(sub) -> None:
     p = sub.add_parser("train", help="train a seam model on meshes with UV maps (or seam label sidecars)")
     p.add_argument("data", nargs="+", help="mesh files or folders (searched recursively)")
     p.add_argument("--val", nargs="+", help="validation meshes (default: hold out the last 20%% of DATA)")
-    p.add_argument("--recipe", choices=tuple(recipes.RECIPES),
-                   help="named training recipe (core.learn.recipes): " + "; ".join(
-                       f"{name}: {r.summary.rstrip('.')}" for name, r in recipes.RECIPES.items()))
+    p.add_argument("--recipe", choices=tuple(recipes.RECIPES), help=recipe_help())
     p.add_argument("--arch", choices=ARCHITECTURES, default=None,
                    help="network (default: fast, the benchmarked quick-retrain recipe; with --recipe or --config: "
                         "that recipe with this network)")
@@ -49,6 +47,21 @@ def register(sub) -> None:
                    help="where to train: auto (default: the GPU when torch sees one, else the CPU), cpu or cuda")
     p.add_argument("--out", required=True, help="model folder to write (replaced atomically if it exists)")
     p.set_defaults(func=run)
+
+
+RECIPE_HELP = {"paper": "the paper's 3 x 64 setting for --arch", "fast": "the quick-retrain default",
+               "tuned": "the long-run GraphSAGE-mean 3 x 64", "tuned-deep": "tuned with 6 layers",
+               "tuned-deep-ft": "continue a 6-layer --init model", "tuned-deep-ft-w1": "tuned-deep-ft, seam weight 1",
+               "bundled": "the bundled model's last stage (tuned-deep-ft-w1)",
+               "demo": "the demo-family model's 6 x 32", "retrain": "the app's one-click retrain"}
+
+
+def recipe_help() -> str:
+    """``--recipe``'s help: every recipe of ``core.learn.recipes`` with a few words (its docstring's first sentence
+    is too long for a help line)."""
+    names = ", ".join(f"{name} ({RECIPE_HELP.get(name) or r.summary.split(':')[0]})"
+                      for name, r in recipes.RECIPES.items())
+    return f"named training recipe (core.learn.recipes): {names}; default: the defaults of --arch"
 
 
 def build_config(args) -> TrainConfig:

@@ -13,7 +13,7 @@ from core.mesh import Mesh
 
 def register(sub) -> None:
     p = sub.add_parser("unwrap", help="cut, flatten, pack and export a UV map from seams or a model")
-    p.add_argument("mesh")
+    p.add_argument("mesh", help="the mesh file (.obj, .ply, .gltf or .glb)")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--model", help="model folder: predict seam probabilities, then post-process them")
     src.add_argument("--from-uv", action="store_true", help="re-flatten the file's own UV seams")
@@ -24,7 +24,8 @@ def register(sub) -> None:
                    help="seam probability threshold (default: the model's tuned setting, else 0.5)")
     p.add_argument("--skeleton-distance", type=int, default=None,
                    help="skeleton distance in edges (default: the model's tuned setting, else 3)")
-    p.add_argument("--min-shell-faces", type=int, default=None, help="merge shells smaller than this")
+    p.add_argument("--min-shell-faces", type=int, default=None,
+                   help="merge shells smaller than this many faces (default: the model's tuned setting, else 25)")
     p.add_argument("--no-dst", action="store_true", help="skip the Distortion Steiner Tree")
     p.add_argument("--dst-mode", choices=("keep", "replace"), default=None,
                    help="keep: DST only adds links between the seams (the default); replace: its tree may re-route "
@@ -36,7 +37,8 @@ def register(sub) -> None:
     p.add_argument("--paper-skeleton", action="store_true",
                    help="the paper's per-threshold thinning and merge instead of the default threshold-nested one "
                         "(docs/postprocess.md)")
-    p.add_argument("--quality", choices=("preview", "final"), default="final")
+    p.add_argument("--quality", choices=("preview", "final"), default="final",
+                   help="preview: LSCM only, quick; final (default): LSCM then SLIM, no flipped faces")
     p.add_argument("--orders", type=int, default=1,
                    help="with --model: average it over this many endpoint orders (2 = both orders of every edge; "
                         "default 1; costs that many predictions)")

@@ -202,6 +202,15 @@ def build_mh10000(out_dir: str | Path, data_dir: str | Path | None = None, confi
     return manifest
 
 
+def build_split(out_dir: str | Path, split: str, data_dir: str | Path | None = None,
+                config: MH10000Config = MH10000Config()) -> list[dict]:
+    """Build only the bodies of one split (e.g. the 3 test bodies, to check a model against them without the
+    whole dataset): the same files and records :func:`build_mh10000` writes for them, no manifest."""
+    base, targets = _paths(Path(data_dir) if data_dir is not None else default_data_dir())
+    _worker_init(str(base), str(targets), config.group)
+    return [build_body(Path(out_dir), config, i, s) for i, s in sorted(split_assignment(config).items()) if s == split]
+
+
 def load_split(dataset_dir: str | Path, split: str) -> list:
     """Meshes of one split (``train``, ``val`` or ``test``) of a built dataset, in manifest order."""
     from core.io import load_mesh

@@ -3,9 +3,8 @@
 Face corners share one ``vt`` entry exactly when they have the same vertex and the same UV value, so the seams
 read back the same. With ``polygons=True`` the polygons a reader split are written back as the file had them
 (quads and n-gons, :func:`core.io.polygons.mesh_polygons`), each with its corners' UVs; a polygon whose triangles
-disagree on a corner's UV (a cut through its diagonal, which the unwrap avoids) or that a reader would split
-along another diagonal (a generated mesh's own choice) is written as its triangles instead, so neither the UV map
-nor the canonical edge index is ever changed to keep a polygon.
+disagree on a corner's UV (a cut through its diagonal, which a UV map should never have) is written as its
+triangles instead, so the UV map is never changed to keep a polygon.
 """
 
 from __future__ import annotations
@@ -16,7 +15,6 @@ import numpy as np
 
 from core.io.atomic import atomic_write_text
 from core.io.polygons import mesh_polygons, within
-from core.io.triangulate import split_polygons
 from core.mesh import Mesh
 
 
@@ -93,93 +91,35 @@ def mesh_obj_text(mesh: Mesh, corner_uvs: np.ndarray | None = None, group: str |
 
 def polygon_corners(mesh: Mesh, face_uvs: np.ndarray | None):
     """``(corner vertices, corner vt indices or None, polygon start)`` of the polygons to write: those of
-    :func:`~core.io.polygons.mesh_polygons`, except that a polygon is replaced by its triangles (at the same place
-    in the face order) where writing it whole would change the mesh: its triangles give one of its vertices two
-    ``vt`` entries, or a reader would split it along another diagonal (a quad is read back along its shorter
-    diagonal, :mod:`core.io.triangulate`), which would change the canonical edge index."""
+    :func:`~core.io.polygons.mesh_polygons`, except that a polygon whose triangles give one of its vertices two
+    ``vt`` entries is replaced by its triangles (at the same place in the face order)."""
     face_poly, corner_v, start = mesh_polygons(mesh)
-    corner_t, split = None, np.zeros(len(start) - 1, dtype=bool)
-    if face_uvs is not None:
-        corner_t, split = _uv_clashes(mesh, face_uvs, face_poly, corner_v, start)
-    for _ in range(MAX_SPLIT_PASSES):  # a polygon written as triangles adds edges the reader must avoid
-        more = _resplit(mesh, face_poly, *_with_triangles(mesh, face_uvs, face_poly, corner_v, corner_t, start, split))
-        if not (more & ~split).any():
-            break
-        split |= more
-    if not split.any():
-        return corner_v, corner_t, start
-    v, t, s, _ = _with_triangles(mesh, face_uvs, face_poly, corner_v, corner_t, start, split)
-    return v, t, s
-
-
-MAX_SPLIT_PASSES = 4
-"""Rounds of :func:`polygon_corners`' check that the written polygons read back as the mesh's triangles."""
-
-
-def _uv_clashes(mesh: Mesh, face_uvs, face_poly, corner_v, start):
-    """``(vt index of each polygon corner, polygons whose triangles give a vertex two vt entries)``."""
+    if face_uvs is None:
+        return corner_v, None, start
     nv = max(mesh.n_vertices, 1)
     key = np.repeat(face_poly, 3) * nv + mesh.faces.reshape(-1)
-    vt = np.asarray(face_uvs, dtype=np.int64).reshape(-1)
+    vt_of_faces = np.asarray(face_uvs, dtype=np.int64).reshape(-1, 3)
+    vt = vt_of_faces.reshape(-1)
     order = np.lexsort((vt, key))
     key, vt = key[order], vt[order]
     split = np.zeros(len(start) - 1, dtype=bool)
     clash = (key[1:] == key[:-1]) & (vt[1:] != vt[:-1])
     split[key[1:][clash] // nv] = True
     corner_t = vt[np.searchsorted(key, np.repeat(np.arange(len(start) - 1), np.diff(start)) * nv + corner_v)]
-    return corner_t, split
-
-
-def _with_triangles(mesh: Mesh, face_uvs, face_poly, corner_v, corner_t, start, split):
-    """The polygons with each ``split`` one replaced by its triangles: ``(corners, vt or None, start, polygon of
-    each written polygon (-1: a triangle of a split one))``."""
-    sizes = np.diff(start)
     if not split.any():
-        return corner_v, corner_t, start, np.arange(len(sizes))
+        return corner_v, corner_t, start
+    # The split polygons' triangles take their place: polygon p's slot holds its faces, in face order.
+    sizes = np.diff(start)
     keep = ~split
     faces_of = np.flatnonzero(split[face_poly])
     kept = np.flatnonzero(keep)
     order = np.lexsort((np.r_[np.full(len(kept), -1), faces_of], np.r_[kept, face_poly[faces_of]]))
     all_v = np.concatenate([corner_v[np.repeat(keep, sizes)], mesh.faces[faces_of].reshape(-1)])
-    all_t = None
-    if corner_t is not None:
-        vt_of_faces = np.asarray(face_uvs, dtype=np.int64).reshape(-1, 3)
-        all_t = np.concatenate([corner_t[np.repeat(keep, sizes)], vt_of_faces[faces_of].reshape(-1)])
+    all_t = np.concatenate([corner_t[np.repeat(keep, sizes)], vt_of_faces[faces_of].reshape(-1)])
     new_sizes = np.r_[sizes[keep], np.full(len(faces_of), 3)].astype(np.int64)
     out_sizes = new_sizes[order]
     take = np.repeat((np.cumsum(new_sizes) - new_sizes)[order], out_sizes) + within(out_sizes)
-    written = np.r_[kept, np.full(len(faces_of), -1)][order]
-    return all_v[take], None if all_t is None else all_t[take], np.r_[0, np.cumsum(out_sizes)], written
-
-
-def _resplit(mesh: Mesh, face_poly, corner_v, _corner_t, start, written) -> np.ndarray:
-    """``(P,)`` bool: the polygons (of ``mesh_polygons``) among those ``written`` whole that a reader would split
-    into other triangles than the mesh's."""
-    sizes = np.diff(start)
-    whole = np.flatnonzero((written >= 0) & (sizes > 3))
-    out = np.zeros(len(face_poly) and int(face_poly.max()) + 1, dtype=bool)
-    if not len(whole):
-        return out
-    tri_poly, tri_local = split_polygons(mesh.vertices, corner_v, start, np.ones(len(sizes), dtype=bool))
-    mine = np.isin(tri_poly, whole)
-    read = np.sort(corner_v[start[tri_poly[mine]][:, None] + tri_local[mine]], axis=1)
-    read_poly = written[tri_poly[mine]]
-    faces = np.flatnonzero(np.isin(face_poly, written[whole]))
-    have = np.sort(mesh.faces[faces], axis=1)
-    have_poly = face_poly[faces]
-    nv = max(mesh.n_vertices, 1)
-
-    def ordered(poly, tris):
-        key = (tris[:, 0] * nv + tris[:, 1]) * nv + tris[:, 2]
-        o = np.lexsort((key, poly))
-        return poly[o], key[o]
-
-    (p_read, k_read), (p_have, k_have) = ordered(read_poly, read), ordered(have_poly, have)
-    if len(p_read) != len(p_have) or (p_read != p_have).any():
-        out[written[whole]] = True  # cannot happen (a polygon of n corners reads as n - 2 triangles): split all
-        return out
-    out[p_read[k_read != k_have]] = True
-    return out
+    return all_v[take], all_t[take], np.r_[0, np.cumsum(out_sizes)]
 
 
 def corner_uvs_to_indexed(corner_uvs: np.ndarray, faces: np.ndarray, tol: float = 0.0):

@@ -1,6 +1,6 @@
 """Named training recipes: the settings behind every model the project ships or reports, in one table.
 
-``graphseam train --recipe NAME``, the app's one-click retrain, ``scripts/train_default_model.py`` and the bench
+``graphseam train --recipe NAME``, the app's one-click retrain, ``scripts/train_*_model.py`` and the bench
 scripts all take their :class:`~core.learn.config.TrainConfig` from here by name, so a figure in
 ``bench/results/`` and the model a user trains with the same name come from the same settings.
 
@@ -13,7 +13,9 @@ name               what it is
 ``tuned-deep``     ``tuned`` with 6 convolutions
 ``tuned-deep-ft``  continuing a ``tuned-deep`` model: a second half cosine from lr 2e-3
 ``tuned-deep-ft-w1``  the same with seam weight 1 (the network that beats the paper's detection)
-``bundled``        the bundled model's (``resources/models/default``): ``tuned`` at 6 x 32 over 80 epochs
+``bundled``        the bundled model's last stage (``resources/models/default``, ``scripts/train_default_model.py``):
+                   ``tuned-deep-ft-w1``, continuing a ``tuned-deep`` model on MH10000
+``demo``           the demo-family model's (``scripts/train_demo_model.py``): ``tuned`` at 6 x 32 over 80 epochs
 ``retrain``        the app's one-click retrain: ``fast`` bounded to about two minutes
 =================  ==========================================================================================
 
@@ -80,9 +82,20 @@ def tuned_deep_ft_w1() -> TrainConfig:
     return tuned_deep_ft(seam_weight=1.0)
 
 
+BUNDLED_STAGES = (("tuned-deep", 4800.0), ("tuned-deep-ft-w1", 5000.0))
+"""How ``scripts/train_default_model.py`` trains the bundled model on MH10000: each ``(recipe, seconds)`` stage
+continues from the one before (the first from scratch), each bounded by its wall-clock budget."""
+
+
 def bundled() -> TrainConfig:
-    """The bundled model's recipe (``scripts/train_default_model.py``, ``bench/results/default_model.md``): the
-    tuned recipe at the app's width, 6 x 32, over a fixed 80 epochs of the demo creatures."""
+    """The bundled model's last stage (:data:`BUNDLED_STAGES`): ``tuned-deep-ft-w1``; fine-tuning from the bundled
+    model with it continues the bundled model's own training."""
+    return tuned_deep_ft_w1()
+
+
+def demo() -> TrainConfig:
+    """The demo-family model's recipe (``scripts/train_demo_model.py``, ``bench/results/default_model.md``): the
+    tuned recipe at 6 x 32 over a fixed 80 epochs of the demo creatures (the bundled model until 2026-12-17)."""
     return replace(tuned(layers=6, hidden=32), max_epochs=80, patience=80)
 
 
@@ -119,7 +132,8 @@ class Recipe:
 RECIPES: dict[str, Recipe] = {r.name: r for r in (
     Recipe("paper", paper, takes_arch=True), Recipe("fast", fast), Recipe("tuned", tuned),
     Recipe("tuned-deep", tuned_deep), Recipe("tuned-deep-ft", tuned_deep_ft),
-    Recipe("tuned-deep-ft-w1", tuned_deep_ft_w1), Recipe("bundled", bundled), Recipe("retrain", retrain))}
+    Recipe("tuned-deep-ft-w1", tuned_deep_ft_w1), Recipe("bundled", bundled), Recipe("demo", demo),
+    Recipe("retrain", retrain))}
 
 
 def recipe(name: str, arch: str | None = None) -> TrainConfig:

@@ -1,115 +1,84 @@
-"""The bundled default model: what scripts/train_default_model.py promises, and the bench that chose its recipe."""
+"""The bundled default model (``resources/models/default``): what scripts/train_default_model.py promises.
+
+It is MakeHuman's seam style learned from MH10000 in the stages of ``core.learn.recipes.BUNDLED_STAGES``; the
+stages run on wall-clock budgets, so what a re-run must reproduce is the recipe (checked exactly here), and what the
+model's metadata claims about its test bodies must come from its weights (checked on freshly built bodies)."""
 
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from bench import bench_default_model
+from core.errors import GraphSeamError
 from core.learn.checkpoint import load_model
-from core.learn.config import TrainConfig
+from core.resources import bundled_model_dir, first_launch_mesh
 from core.seams import tuning as pp_tuning
-from scripts.train_default_model import DEFAULT_CONFIG, demo_splits
-
-ROOT = Path(__file__).resolve().parents[2]
-
-BUNDLED = ROOT / "resources" / "models" / "default"
+from scripts.train_default_model import check_recipe
 
 
-def test_the_bundled_model_is_the_one_its_recipe_describes():
-    recipe = json.loads(DEFAULT_CONFIG.read_text())
-    model = load_model(BUNDLED)
-    assert model.metadata["recipe"] == recipe
-    assert TrainConfig.from_dict(model.metadata["train_config"]) == TrainConfig.from_dict(recipe["train"])
-    _, val, test = demo_splits(recipe["demo"])
-    assert model.metadata["test_meshes"] == [m.name for m, _ in test]
-    assert model.metadata["val_meshes"] == [m.name for m, _ in val]
-    if recipe.get("tune"):  # the settings the app opens on were chosen on the validation creatures
-        assert pp_tuning.carried_params(model) is not None
-        assert model.metadata[pp_tuning.METADATA_KEY]["evidence"]["meshes"] == [m.name for m, _ in val]
+@pytest.fixture(scope="module")
+def model():
+    return load_model(bundled_model_dir())
 
 
-def test_the_bundled_recipe_is_the_named_core_recipe():
-    """``core.learn.recipes.bundled()`` is what ``scripts/default_model_config.json`` trains (one recipe, two
-    readers: the script and ``graphseam train --recipe bundled``)."""
+def test_the_bundled_model_was_trained_by_the_recipe_it_records(model):
     from core.learn import recipes
 
-    recipe = json.loads(DEFAULT_CONFIG.read_text())
-    assert TrainConfig.from_dict(recipe["train"]) == recipes.recipe("bundled")
+    check_recipe(model)
+    meta = model.metadata
+    assert meta["recipe"] == {"dataset": "mh10000", "stages": [
+        {"recipe": n, "max_seconds": s} for n, s in recipes.BUNDLED_STAGES]}
+    assert len(meta["train_meshes"]) == 93 and len(meta["val_meshes"]) == len(meta["test_meshes"]) == 3
+    assert not set(meta["test_meshes"]) & set(meta["train_meshes"] + meta["val_meshes"])
+    # The settings the app and the CLI open on were chosen on the validation bodies.
+    assert pp_tuning.carried_params(model) is not None
+    assert meta[pp_tuning.METADATA_KEY]["evidence"]["meshes"] == meta["val_meshes"]
+    # A shipped model names no machine's paths.
+    text = json.dumps(meta)
+    assert "/work/" not in text and '"/' not in text
 
 
-def test_a_recipe_trains_tunes_and_measures_end_to_end():
-    recipe = bench_default_model.tuned_recipe(hidden=8, layers=1, epochs=2)
-    recipe["demo"] = {"seed": 5, "train": 2, "val": 1, "test": 1}
-    logs = []
-    result = bench_default_model.measure("tiny", recipe, log=logs.append)  # scripts/train_default_model's training
-    assert result["epochs"] == 2 and any(line.startswith("best epoch") for line in logs)
-    assert (result["tuned_key"] is None) == any("carries none" in line for line in logs)
-    assert [m.name for m, _ in demo_splits(recipe["demo"])[2]] == result["test_meshes"]
-    for which in ("raw", "defaults"):
-        f = result[which]
-        assert 0.0 <= f["tpr"] <= 1.0 and 0.0 <= f["fpr"] <= 1.0 and np.isfinite(f["area_distortion"])
-        assert f["shells"] >= 1
-    assert result["labels"]["shells"] >= 1 and result["predict_ms"] > 0
-    assert ("tuned" in result) == (result["tuned_key"] is not None)
-    rows = [bench_default_model.row(result, w) for w in ("raw", "defaults", "tuned")]
-    assert all(len(r) == 8 for r in rows)
+def test_a_model_of_another_recipe_is_refused():
+    from pathlib import Path
+
+    first_stage_only = Path(__file__).resolve().parents[2] / "bench" / "models" / "x48_tuned-deep"
+    with pytest.raises(GraphSeamError, match="stage"):
+        check_recipe(load_model(first_stage_only))
 
 
-@pytest.mark.parametrize("name", list(bench_default_model.RECIPES))
-def test_every_benchmarked_recipe_is_a_valid_fixed_epoch_config(name):
-    recipe = bench_default_model.RECIPES[name]
-    config = TrainConfig.from_dict(recipe["train"])
-    assert config.max_seconds is None  # fixed epochs: the bundled model must be reproducible
-    assert recipe["demo"] == bench_default_model.BUNDLED_2026_12["demo"]
-
-
-def test_the_bundled_models_held_out_figures_come_from_its_weights():
+@pytest.mark.slow
+@pytest.mark.data
+def test_the_recorded_test_figures_come_from_the_weights(model, tmp_path):
+    from core.data.datasets import build_split
     from core.learn.metrics import confusion, rates, summed
     from core.learn.predict import predict
+    from tests.conftest import require_data
 
-    recipe = json.loads(DEFAULT_CONFIG.read_text())
-    model = load_model(BUNDLED)
-    _, _, test = demo_splits(recipe["demo"])
-    threshold = TrainConfig.from_dict(recipe["train"]).threshold
-    figures = rates(summed(confusion(s, predict(m, model) >= threshold) for m, s in test))
-    # Rates over whole edges: another machine's float summation order may move an edge that sits at the threshold
-    # across it, so allow a handful of edges (the held-out creatures have about 10^4).
+    require_data("makehuman", "base", "base.obj")
+    records = build_split(tmp_path, "test")
+    assert [f"mh10000/{r['file']}" for r in records] == model.metadata["test_meshes"]
+    from core.io import load_mesh
+
+    meshes = [load_mesh(tmp_path / r["file"]) for r in records]
+    figures = rates(summed(confusion(m.uv_seams, predict(m, model) >= 0.5) for m in meshes))
+    # Rates over whole edges: another machine's float order may move an edge at the threshold across it.
     assert figures == pytest.approx(model.metadata["test_metrics"], abs=2e-3)
 
 
-def test_retraining_the_recipe_reproduces_the_bundled_models_first_epochs():
-    """The first epochs of a re-run match the bundled model's recorded history (the whole run takes minutes; the
-    same seeds, data and code give the same numbers epoch by epoch)."""
-    import torch
+def test_the_first_launch_character_comes_out_in_the_artists_style(model):
+    """What a new user sees first: the bundled model's seams on the first-launch MakeHuman character (not part of
+    the training data: a proxy mesh, another tessellation) are close to the artist's."""
+    from core import pipeline
+    from core.io import load_mesh
+    from core.mesh import shell_labels
+    from core.uv.unwrap import UnwrapOptions
 
-    from core.progress import CancelToken
-    from scripts.train_default_model import train_default
-
-    recipe = json.loads(DEFAULT_CONFIG.read_text())
-    history = load_model(BUNDLED).metadata["history"]
-    token = CancelToken()
-
-    def stop_after_two(event):
-        if event.done >= 2:
-            token.cancel()
-
-    threads = torch.get_num_threads()
-    torch.set_num_threads(2)  # what scripts/train_default_model.py trains with
-    try:
-        _, meta, _ = train_default(dict(recipe, tune=False), progress=stop_after_two, log=lambda *_: None,
-                                   cancel=token)
-    finally:
-        torch.set_num_threads(threads)
-    again = meta["history"]
-    assert len(again) == 2
-    # Same seeds, data and code give the same numbers up to float summation order, which differs between machines
-    # and thread counts (measured: 3e-5 relative on this machine's loaded cores, 2.9e-3 on a fresh machine with the
-    # README's install). What must hold anywhere is the recipe (checked bit for bit above) and numbers within 1 %.
-    for a, b in zip(again, history[:2]):
-        assert set(a) == set(b)
-        for key in a:
-            assert a[key] == pytest.approx(b[key], rel=1e-2, abs=1e-3), key
+    mesh = load_mesh(first_launch_mesh())
+    result = pipeline.run(mesh, model=model, options=UnwrapOptions(quality="preview"))
+    report = result.report(labels=mesh.uv_seams)
+    artist_shells = shell_labels(mesh, mesh.uv_seams)[0]
+    assert report["against_labels"]["f1"] >= 0.8  # measured 0.90 (bench/results/bundled_model.md)
+    assert abs(report["shells"] - artist_shells) <= 0.3 * artist_shells
+    assert np.isfinite(report["area_distortion"]) and report["flips"] == 0

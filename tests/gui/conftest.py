@@ -61,6 +61,7 @@ def shared_window(qapp, tiny_model_dir, tiny_settings, tmp_path_factory):
     w.open_demo()
     assert w.doc.wait_idle(60000)
     yield w
+    w.doc.undo_stack.clear()  # the tests' edits are not worth keeping (closing would keep them aside)
     w.close()
 
 

@@ -164,9 +164,14 @@ def test_export_uv_map_and_report(window, tmp_path):
     out = tmp_path / "map.obj"
     assert window.export_uv(out, wait=True)
     back = load_mesh(out)
-    assert np.array_equal(back.edges, doc.mesh.edges)
+    # The export keeps the polygons (the demo creature's quads): the same polygon edges. A quad is read back along
+    # its shorter diagonal, which the creature's own triangulation need not have taken.
+    def pairs(mesh, mask):
+        return {tuple(e) for e in mesh.edges[mask].tolist()}
+
+    assert pairs(back, ~back.diagonal_edges) == pairs(doc.mesh, ~doc.mesh.diagonal_edges)
     # the exported map is split at (at least) the current seams
-    assert not (doc.seams & ~back.uv_seams).any()
+    assert pairs(doc.mesh, doc.seams) <= pairs(back, back.uv_seams)
     report = tmp_path / "report.json"
     assert window.export_report(report, wait=True)
     data = json.loads(report.read_text())

@@ -158,18 +158,21 @@ def test_autosave_and_restore_after_a_crash(window, app_home, monkeypatch, tiny_
     # a new session (the old one "crashed": no clean close) offers the edits back
     from graphseam_gui.main_window import MainWindow
 
-    monkeypatch.setattr(QtWidgets.QMessageBox, "question", lambda *a, **k: QtWidgets.QMessageBox.Yes)
     second = MainWindow(interactive=False, style_root=app_home / "style2")
     try:
         second.doc.settings = tiny_settings
+        asked = []
+        monkeypatch.setattr(second, "ask_restore", lambda saved, requested: asked.append(saved.mesh_key) or True)
         assert second.offer_recovery()
+        assert asked == ["demo:0"]
         assert np.array_equal(second.doc.labels, edited)
         assert second.doc.undo_stack.undoText() == "restore unsaved edits"
         assert second.doc.wait_idle(60000)
     finally:
         second.close()
-    # a clean close removed the recovery file
+    # closing with the restored edits unsaved (not interactive: nothing asked) keeps them aside, never deletes them
     assert not recovery.recovery_path().exists()
+    assert any(np.array_equal(r.labels, edited) for _p, r in recovery.kept_recoveries())
 
 
 def test_recovery_is_not_applied_to_another_mesh(tmp_path):

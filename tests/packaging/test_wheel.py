@@ -25,7 +25,8 @@ def test_the_wheel_carries_the_bundled_model_and_an_install_finds_it(tmp_path):
                     str(wheels), str(source)], check=True, capture_output=True, cwd=tmp_path)
     wheel = next(wheels.glob("graphseam-*.whl"))
     names = set(zipfile.ZipFile(wheel).namelist())
-    assert {"resources/models/default/model.json", "resources/models/default/weights.pt"} <= names
+    assert {"resources/models/default/model.json", "resources/models/default/weights.pt",
+            "resources/first_launch/female_generic_10k.obj", "resources/first_launch/PROVENANCE.md"} <= names
     assert not any(n.startswith(("tests/", "bench/")) for n in names)
 
     # A fresh venv that sees the installed dependencies (numpy, torch...) but installs GraphSeam from the wheel.
@@ -35,7 +36,8 @@ def test_the_wheel_carries_the_bundled_model_and_an_install_finds_it(tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "-q", str(wheel)],
                    check=True, capture_output=True)
     probe = ("import core.resources as r; d = r.bundled_model_dir(); "
-             "print(r.__file__); print(d); print((d / 'model.json').is_file() and (d / 'weights.pt').is_file())")
+             "print(r.__file__); print(d); print((d / 'model.json').is_file() and (d / 'weights.pt').is_file() "
+             "and r.first_launch_mesh().is_file())")
     out = subprocess.run([str(python), "-c", probe], check=True, capture_output=True, text=True,
                          cwd=tmp_path).stdout.split("\n")
     assert out[0].startswith(str(env_dir)), "the wheel's core must be the one imported, not the checkout's"

@@ -204,7 +204,8 @@ class NumpySeamNetwork:
     def probabilities(self, x: np.ndarray, ops: GraphOperators) -> np.ndarray:
         """``(N,)`` float32 seam probability of each node: the softmax of the two logits, second class."""
         logits = self.logits(x, ops).astype(np.float64)
-        return (1.0 / (1.0 + np.exp(logits[:, 0] - logits[:, 1]))).astype(np.float32)
+        # softmax's seam column, 1 / (1 + e^(l0 - l1)), without overflow for confident edges
+        return np.exp(-np.logaddexp(0.0, logits[:, 0] - logits[:, 1])).astype(np.float32)
 
     def __repr__(self) -> str:
         return (f"NumpySeamNetwork({self.arch}, {self.in_dim} -> {self.config.hidden} x {self.config.layers} "

@@ -14,7 +14,7 @@ def polygon_edges(polygons: list[list[int]]) -> set[tuple[int, int]]:
 
 def check_no_invented_edges(mesh: Mesh, polygons: list[list[int]]):
     """Every diagonal is new (not a polygon edge), every edge has at most two faces, as the polygons do."""
-    ids = mesh.metadata["source_vertex_ids"]
+    ids = mesh.metadata.get("source_vertex_ids", np.arange(mesh.n_vertices))
     edges = {tuple(sorted(ids[e].tolist())) for e in mesh.edges[mesh.diagonal_edges]}
     assert not edges & polygon_edges(polygons)
     assert not mesh.topology.nonmanifold.any()
@@ -132,7 +132,7 @@ def grid_polygons(n: int = 4):
 def read_polygons(mesh: Mesh) -> list[tuple[int, ...]]:
     """The mesh's polygons as cycles of source vertex ids, each rotated to start at its smallest vertex."""
     _, corners, start = mesh_polygons(mesh)
-    ids = mesh.metadata["source_vertex_ids"]
+    ids = mesh.metadata.get("source_vertex_ids", np.arange(mesh.n_vertices))
     out = []
     for p in range(len(start) - 1):
         c = ids[corners[start[p]:start[p + 1]]].tolist()
@@ -194,24 +194,23 @@ def test_a_cut_through_a_diagonal_writes_that_polygon_as_triangles(tmp_path):
     np.testing.assert_allclose(back.corner_uvs, corner_uvs, atol=1e-8)
 
 
-def test_quads_split_along_the_longer_diagonal_are_written_as_triangles(tmp_path):
-    # A generated mesh (the demo creatures) may split a quad along its longer diagonal; a reader splits it along
-    # the shorter one, so such a quad is written as its two triangles and the mesh reads back with the same edges.
-    positions = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0], [4, 0, 0], [4, 1, 0]], dtype=float)
-    # quad 0-1-2-3 split along 0-2 (its diagonals are equal: either is the reader's), quad 1-4-5-2 along 1-5 and
-    # then made longer by moving 5 away: 1-5 is the longer diagonal.
-    positions[5] = [5, 1.5, 0]
-    faces = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+def test_a_quad_split_along_its_longer_diagonal_is_still_written_as_a_quad(tmp_path):
+    # A generated mesh (the demo creatures, a morphed MakeHuman body) may split a quad along its longer diagonal.
+    # The artist's polygons are what a round trip keeps: the quad is written whole, and read back along its shorter
+    # diagonal, with the same polygons and polygon edges.
+    positions = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0], [4, 0, 0], [5, 1.5, 0]], dtype=float)
+    faces = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])  # quad 1-4-5-2 split along its longer 1-5
     diag = np.zeros((4, 3), dtype=bool)  # corner k is the edge faces[f, k] -> faces[f, k + 1]
     diag[0, 2] = diag[1, 0] = diag[2, 2] = diag[3, 0] = True  # 2->0, 0->2, 5->1, 1->5
     mesh = Mesh(positions, faces, diagonal_corners=diag)
-    assert int(mesh.diagonal_edges.sum()) == 2
     text = mesh_obj_text(mesh, polygons=True)
-    sizes = [len(line.split()) - 1 for line in text.splitlines() if line.startswith("f ")]
-    assert sorted(sizes) == [3, 3, 4]
+    assert [len(line.split()) - 1 for line in text.splitlines() if line.startswith("f ")] == [4, 4]
     (tmp_path / "back.obj").write_text(text)
     back = read_obj(tmp_path / "back.obj")
-    assert back.faces.tolist() == mesh.faces.tolist() and back.edges.tolist() == mesh.edges.tolist()
+    assert read_polygons(back) == read_polygons(mesh)
+    polygon_edges = [sorted(map(tuple, m.edges[~m.diagonal_edges].tolist())) for m in (mesh, back)]
+    assert polygon_edges[0] == polygon_edges[1]
+    assert sorted(map(tuple, back.edges[back.diagonal_edges].tolist())) == [(0, 2), (2, 4)]
 
 
 def test_polygons_without_uvs_and_meshes_without_polygons(tmp_path):
