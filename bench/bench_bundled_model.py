@@ -70,12 +70,13 @@ def cases(quick: bool):
             if not mesh.has_uvs or not mesh.uv_seams.any():
                 continue
             label = str(path.relative_to(DATA))
+            group = family
             if family == "makehuman":
-                family = "makehuman bodies" if "proxymeshes" in label else "makehuman other (base with helpers, clothes, hair, eyes)"
-            yield label, family, mesh
-            if family.startswith("makehuman") and mesh.n_faces > 10_000:
+                group = "makehuman bodies" if "proxymeshes" in label else "makehuman other (base, clothes, hair, eyes)"
+            yield label, group, mesh
+            if family == "makehuman" and mesh.n_faces > 10_000:
                 try:
-                    yield f"{label} (10k)", f"{family}, decimated to 10k", decimate(mesh, 10_000, seed=0)
+                    yield f"{label} (10k)", f"{group}, decimated to 10k", decimate(mesh, 10_000, seed=0)
                 except GraphSeamError:
                     pass
 

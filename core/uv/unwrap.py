@@ -37,6 +37,12 @@ SLIM_WORK = 2_500_000
 """Default ``UnwrapOptions.slim_work``: SLIM face-iterations per solve (the full 30 iterations up to ~83k faces,
 2 at 1M)."""
 
+DISTORTION_WORK = 500_000
+"""Default ``UnwrapOptions.distortion_work``: faces flattened again over all rounds of distortion cuts. Every mesh
+up to ~30k faces gets all its rounds; at 1M faces, where one round re-solves shells of hundreds of thousands of
+faces (cut, LSCM and SLIM again: minutes and gigabytes), the rounds that do not fit are skipped and the report says
+which shells stay over the bound (``bench/results/scaling.md``)."""
+
 RELIEF_ROUNDS = 4
 """At most this many rounds of relief cuts for shells that flatten only with folded faces."""
 
@@ -78,6 +84,8 @@ class UnwrapOptions:
             add distortion cuts.
         max_angle_distortion: the angle-distortion bound (None: ``2 * max_distortion``).
         distortion_rounds: at most this many rounds of distortion cuts (one path per exceeding shell and round).
+        distortion_work: size-aware budget of those rounds, in faces flattened again (None: none): a round whose
+            exceeding shells would take the total past it is not run.
     """
 
     quality: str = "final"
@@ -94,6 +102,7 @@ class UnwrapOptions:
     max_distortion: float | None = MAX_DISTORTION
     max_angle_distortion: float | None = None
     distortion_rounds: int = DISTORTION_ROUNDS
+    distortion_work: int | None = DISTORTION_WORK
 
     def __post_init__(self):
         if self.quality not in ("preview", "final"):
@@ -106,8 +115,9 @@ class UnwrapOptions:
             raise GraphSeamError(f"packer must be 'auto', 'xatlas' or 'shelf', got {self.packer!r}")
         if self.slim_iterations < 0:
             raise GraphSeamError("slim_iterations must be >= 0")
-        if self.slim_work is not None and self.slim_work < 1:
-            raise GraphSeamError("slim_work must be >= 1 or None")
+        for name in ("slim_work", "distortion_work"):
+            if getattr(self, name) is not None and getattr(self, name) < 1:
+                raise GraphSeamError(f"{name} must be >= 1 or None")
         for name in ("max_distortion", "max_angle_distortion"):
             value = getattr(self, name)
             if value is not None and not value > 0:
@@ -288,7 +298,7 @@ def _bound_distortion(work: _Work, probabilities: np.ndarray | None) -> None:
     bound = work.options.bound
     if bound is None:
         return
-    done = 0
+    done = spent = 0
     tolerance = max(work.options.slim_tolerance, ROUND_TOLERANCE)
     last: dict[int, float] = {}
     stalled: dict[int, int] = {}
@@ -297,6 +307,11 @@ def _bound_distortion(work: _Work, probabilities: np.ndarray | None) -> None:
         shells = np.flatnonzero(exceeds)
         if not len(shells):
             break
+        cost = int(np.isin(work.cut.shell_of_face, shells).sum())
+        if work.options.distortion_work is not None and spent + cost > work.options.distortion_work:
+            work.rounds["distortion budget reached"] = 1
+            break
+        spent += cost
         # A shell is known by its first face (shell ids change when one splits). One whose excess fell by less
         # than 1 - STALL_GAIN in STALL_ROUNDS rounds of slits is split in two instead.
         first = _first_faces(work.cut)

@@ -216,6 +216,12 @@ def test_distortion_bound_adds_cuts_and_can_be_turned_off():
     assert "distortion" in kinds and len(on.added_cuts["distortion"]) > 0
     assert on.report["added_cut_edges"] == len(on.added_cut_edges) == sum(c["edges"] for c in on.report["added_cuts"])
     assert on.seams_used[on.added_cuts["distortion"]].all()
+    # The rounds' work budget (faces flattened again): one too small for the first round runs none, and the
+    # report says the bound is not met.
+    tight = unwrap(m, seams, UnwrapOptions(max_distortion=0.15, distortion_work=m.n_faces - 1))
+    valid(m, tight)
+    assert "distortion" not in tight.added_cuts and tight.report["shells_over_bound"] >= 1
+    assert any("exceed the distortion bound" in w for w in tight.report["warnings"])
     # A preview unwrap never adds distortion cuts.
     prev = unwrap(m, seams, UnwrapOptions(quality="preview"))
     assert "distortion" not in prev.added_cuts and prev.report["max_distortion"] is None
