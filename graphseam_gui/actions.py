@@ -49,6 +49,8 @@ ACTIONS: tuple[ActionSpec, ...] = (
     ActionSpec("show_shells", "&View", "Colour &shells", "toggle_shells", "S", checkable=True),
     ActionSpec("show_labels", "&View", "Show &labels instead of prediction", "toggle_labels", "L",
                checkable=True),
+    ActionSpec("show_wireframe", "&View", "Show &wireframe", "toggle_wireframe", "W", checkable=True,
+               tip="every mesh edge, coloured by seam probability (off: only the likely seams)"),
     ActionSpec("add_to_style", "St&yle set", "&Add current mesh", "add_to_style_set", "Ctrl+Shift+A"),
     ActionSpec("retrain", "St&yle set", "&Retrain on style set", "retrain", "Ctrl+T"),
     ActionSpec("cancel_training", "St&yle set", "&Cancel training", "cancel_training"),

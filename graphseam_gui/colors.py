@@ -1,4 +1,5 @@
-"""Colour maps of the views, as plain numpy (no Qt): face colours by shell and UV distortion colours."""
+"""Colour maps of the views, as plain numpy (no Qt): face colours by shell, UV distortion colours, and the legend
+entries that name every colour the two views draw."""
 
 from __future__ import annotations
 
@@ -10,6 +11,20 @@ FLIP_RGB = np.array([255, 0, 255], dtype=np.uint8)
 
 PROBABILITY_CMAP = ["#c8c8cd", "#9ecae1", "#4292c6", "#08519c", "#08306b"]
 """Edge colours by seam probability: 0 blends into the grey surface, 1 is dark blue (seams themselves are red)."""
+SEAM_RGB = np.array([220, 20, 61], dtype=np.uint8)
+CUT_RGB = np.array([40, 210, 90], dtype=np.uint8)
+"""The unwrap's added cuts (closing, relief, distortion paths) beyond the seams: green, unlike any other colour."""
+CANDIDATE_MIN = 0.1
+"""With the wireframe off, only edges at least this likely to be seams are drawn (coloured by probability)."""
+
+UV_COMPRESSED = "compressed"
+UV_STRETCHED = "stretched"
+LEGEND_3D = (("seams", SEAM_RGB, "rectangle"), ("added cuts", CUT_RGB, "rectangle"),
+             ("likely seams: P(seam)", PROBABILITY_CMAP[2], "rectangle"),
+             ("selected shell", HIGHLIGHT_RGB, "rectangle"))
+"""``(text, colour, face)`` of every colour of the 3D view (the surface grey and shell colours aside)."""
+LEGEND_UV = (("selected shell", HIGHLIGHT_RGB, "rectangle"), ("flipped faces", FLIP_RGB, "rectangle"))
+"""The UV view's colours beside its distortion bar (blue: compressed, white: none, red: stretched)."""
 
 # A qualitative palette for shells (light enough that seam lines stay visible over it).
 SHELL_PALETTE = np.array([
@@ -51,7 +66,29 @@ def space_bar_title(plotter, title: str, pixels: int = 10) -> None:
         bars[title].SetVerticalTitleSeparation(pixels)
 
 
-def bar_args(title: str, fmt: str) -> dict:
-    """pyvista ``scalar_bar_args``: a short vertical bar at the left edge of a view."""
-    return {"title": title, "vertical": True, "position_x": 0.03, "position_y": 0.3, "width": 0.07, "height": 0.4,
-            "title_font_size": 14, "label_font_size": 12, "n_labels": 5, "fmt": fmt, "color": "white"}
+def bar_args(title: str, fmt: str, position_y: float = 0.3, height: float = 0.4) -> dict:
+    """pyvista ``scalar_bar_args``: a short vertical bar at the left edge of a view (its title on top)."""
+    return {"title": title, "vertical": True, "position_x": 0.03, "position_y": position_y, "width": 0.07,
+            "height": height, "title_font_size": 14, "label_font_size": 12, "n_labels": 5, "fmt": fmt,
+            "color": "white"}
+
+
+def add_legend(plotter, entries, size: tuple[float, float], border: float = 0.02):
+    """A legend of ``entries`` (``LEGEND_3D`` / ``LEGEND_UV``) in the upper right corner of ``plotter``'s view,
+    ``size`` (width, height) in viewport fractions, on a translucent dark box; returns the vtkLegendBoxActor.
+    (Placed here: pyvista's ``loc`` takes the legend's height for its width.)"""
+    legend = plotter.add_legend(legend_labels(entries), bcolor="#1e1f22", loc=None, name="legend",
+                                background_opacity=0.75)
+    legend.GetPositionCoordinate().SetValue(1.0 - size[0] - border, 1.0 - size[1] - border)
+    legend.GetPosition2Coordinate().SetValue(size[0], size[1])
+    legend.SetPadding(4)
+    return legend
+
+
+def legend_labels(entries) -> list[list]:
+    """pyvista ``add_legend`` labels ``[[text, (r, g, b) in 0..1, face], ...]`` of ``LEGEND_3D`` / ``LEGEND_UV``."""
+    out = []
+    for text, colour, face in entries:
+        rgb = colour if isinstance(colour, str) else tuple(float(c) / 255.0 for c in colour)
+        out.append([text, rgb, face])
+    return out

@@ -297,6 +297,9 @@ class MainWindow(QtWidgets.QMainWindow, Questions):
     def toggle_labels(self, on: bool) -> None:
         self.doc.set_seam_source("labels" if on else "prediction")
 
+    def toggle_wireframe(self, on: bool) -> None:
+        self.view3d.set_wireframe(on)
+
     def _sync_checks(self) -> None:
         checks = (("show_shells", self.tools.show_shells), ("show_labels", self.doc.seam_source == "labels"))
         for name, value in checks:

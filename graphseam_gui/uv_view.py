@@ -1,7 +1,8 @@
 """The UV view: packed shells in the unit square, faces coloured by log2 of the area ratio r_f.
 
-Diverging map (compression blue, stretch red, white at r_f = 1) over a symmetric range; flipped faces drawn in
-magenta. A click selects the shell under the cursor (the same selection as the 3D view).
+Diverging map (compression blue, stretch red, white at r_f = 1) over a symmetric range, the colour bar's ends
+labelled "compressed" and "stretched"; flipped faces drawn in magenta, the selected shell outlined in yellow, both
+named in a legend. A click selects the shell under the cursor (the same selection as the 3D view).
 """
 
 from __future__ import annotations
@@ -10,11 +11,16 @@ import numpy as np
 import pyvista as pv
 from PySide6 import QtCore
 
-from .colors import FLIP_RGB, HIGHLIGHT_RGB, bar_args, log2_ratio, space_bar_title, symmetric_range
+from .colors import (FLIP_RGB, HIGHLIGHT_RGB, LEGEND_UV, UV_COMPRESSED, UV_STRETCHED, add_legend, bar_args,
+                     log2_ratio, space_bar_title, symmetric_range)
 from .plot_view import PlotView
 
 CLICK_SLOP_PX = 4
 UV_BAR_TITLE = "log2 r_f"
+BAR_END_LABELS = ((UV_STRETCHED, "#f4a582", 0.725, "bottom"), (UV_COMPRESSED, "#92c5de", 0.29, "top"))
+"""``(text, colour, y, vertical justification)`` of the words at the distortion bar's ends (viewport y: the bar of
+``colors.bar_args`` spans 0.3 to 0.7 with its title on top)."""
+BAR_END_FONT_PX = 14
 
 
 def uv_polydata(corner_uvs: np.ndarray) -> pv.PolyData:
@@ -33,6 +39,8 @@ class UVView(PlotView):
         self.plotter.enable_parallel_projection()
         self.poly = None
         self.actor = None
+        self.legend = None
+        self.bar_labels: dict = {}  # "compressed" / "stretched" -> the vtkTextActor at that end of the bar
         document.mesh_changed.connect(self.on_mesh)
         document.unwrap_changed.connect(self.on_unwrap)
         document.selection_changed.connect(lambda _s: self.on_selection())
@@ -45,7 +53,21 @@ class UVView(PlotView):
                              lines=np.array([5, 0, 1, 2, 3, 0]))
         self.plotter.add_mesh(square, color="#6b6f76", line_width=1, name="unit-square", pickable=False,
                               render=False)
+        self.legend = add_legend(self.plotter, LEGEND_UV, (0.32, 0.06))
+        self.bar_labels = {}
         self.request_render()
+
+    def _label_bar_ends(self) -> None:
+        """Name the distortion bar's ends (shown with the first map of a mesh; the bar's range follows each map)."""
+        if self.bar_labels:
+            return
+        for text, colour, y, justify in BAR_END_LABELS:
+            actor = self.plotter.add_text(text, position=(0.03, y), viewport=True, color=colour, name=f"bar-{text}",
+                                          render=False)
+            prop = actor.GetTextProperty()
+            prop.SetFontSize(BAR_END_FONT_PX)
+            prop.SetVerticalJustification(2 if justify == "top" else 0)  # VTK_TEXT_TOP / VTK_TEXT_BOTTOM
+            self.bar_labels[text] = actor
 
     def on_unwrap(self) -> None:
         result = self.doc.unwrap_result
@@ -64,6 +86,7 @@ class UVView(PlotView):
         self.actor.mapper.scalar_range = (-limit, limit)
         self.plotter.update_scalar_bar_range((-limit, limit), name=UV_BAR_TITLE)
         space_bar_title(self.plotter, UV_BAR_TITLE)
+        self._label_bar_ends()
         self.picker.InitializePickList()
         self.picker.AddPickList(self.actor)
         flipped = np.flatnonzero(np.asarray(result.flipped))

@@ -1,8 +1,13 @@
-"""The 3D view: shaded mesh, every edge coloured by seam probability, current seams as thick lines, picking.
+"""The 3D view: shaded mesh, likely seams coloured by seam probability, current seams as thick lines, the unwrap's
+added cuts, a legend, picking.
 
 The edge line actor holds one line cell per canonical edge, in order, so a picked cell id is an edge id
-(:func:`cell_to_edge` is the one conversion). Clicking without dragging in the view tool selects a shell; in the
-edit tools the left button edits instead of orbiting.
+(:func:`cell_to_edge` is the one conversion). It is the wireframe: hidden by default (at 10k faces every edge drawn
+is a grey mesh over the body), shown by View > Show wireframe (:meth:`MeshView.set_wireframe`); without it only the
+edges with ``P(seam) >= CANDIDATE_MIN`` are drawn, in the same colours, and a pick on the surface takes the face's
+nearest edge. A new mesh (and View > Reset view) is framed upright from the front, filling the view
+(:mod:`graphseam_gui.framing`). Clicking without dragging in the view tool selects a shell; in the edit tools the left
+button edits instead of orbiting.
 """
 
 from __future__ import annotations
@@ -14,13 +19,20 @@ from PySide6 import QtCore
 
 from core.seams.edits import nearest_vertex
 
-from .colors import PROBABILITY_CMAP, bar_args, face_colors, space_bar_title
+from . import framing
+from .colors import (CANDIDATE_MIN, CUT_RGB, LEGEND_3D, PROBABILITY_CMAP, SEAM_RGB, add_legend, bar_args,
+                     face_colors, space_bar_title)
 from .plot_view import PlotView
 
-SEAM_COLOR = (0.86, 0.08, 0.24)
+SEAM_COLOR = tuple(SEAM_RGB / 255.0)
+CUT_COLOR = tuple(CUT_RGB / 255.0)
+NO_LINES = np.zeros(0, dtype=np.int64)
 PATH_COLOR = (1.0, 0.55, 0.0)
 CLICK_SLOP_PX = 4
 PROBABILITY_COLORMAP = LinearSegmentedColormap.from_list("seam probability", PROBABILITY_CMAP)
+LEGEND_SIZE = (0.3, 0.12)
+BAR_Y, BAR_HEIGHT = 0.04, 0.3
+"""The P(seam) bar in the lower left corner, clear of a standing character's hands (the legend is upper right)."""
 
 
 def cell_to_edge(cell_id: int, n_edges: int) -> int:
@@ -40,12 +52,17 @@ class MeshView(PlotView):
     def __init__(self, document, tools, parent=None):
         super().__init__(document, background="#2b2d31", pick_tolerance=0.004, parent=parent)
         self.tools = tools  # a ToolController: what the left button does
-        self.surface = self.edges_poly = self.seams_poly = None
+        self.surface = self.edges_poly = self.seams_poly = self.candidates_poly = self.cuts_poly = None
         self.surface_actor = self.edges_actor = self.seams_actor = self.marker_actor = None
+        self.candidates_actor = self.cuts_actor = self.legend = None
+        self.wireframe = False  # View > Show wireframe: every edge, not only the likely seams
+        self.frame: framing.Frame | None = None  # the last reset's framing
+        self._cut_edges = np.zeros(0, dtype=np.int64)
         self._path_start = -1
         document.mesh_changed.connect(self.on_mesh)
         document.probabilities_changed.connect(self.on_probabilities)
         document.seams_changed.connect(self.on_seams)
+        document.unwrap_changed.connect(self.on_unwrap)
         document.selection_changed.connect(lambda _s: self.on_faces())
         tools.tool_changed.connect(self.on_faces)
 
@@ -58,19 +75,34 @@ class MeshView(PlotView):
         faces = np.column_stack([np.full(mesh.n_faces, 3), mesh.faces]).ravel()
         self.surface = pv.PolyData(mesh.vertices, faces)
         self.surface.cell_data["rgb"] = face_colors(mesh.n_faces, None, -1, False)
+        self.surface.point_data["Normals"] = self.surface.compute_normals(
+            cell_normals=False, split_vertices=False, consistent_normals=False).point_data["Normals"]
+        self.surface.point_data.active_normals_name = "Normals"  # smooth shading over the same points and cells
         self.surface_actor = p.add_mesh(self.surface, scalars="rgb", rgb=True, show_edges=False,
                                         smooth_shading=False, name="surface", reset_camera=False, render=False,
                                         pickable=True)
+        self.surface_actor.prop.interpolation = "gouraud"
         self.edges_poly = pv.PolyData(mesh.vertices, lines=lines_cells(mesh.edges))
         self.edges_poly.cell_data["seam probability"] = np.zeros(mesh.n_edges, dtype=np.float32)
         self.edges_actor = p.add_mesh(self.edges_poly, scalars="seam probability", cmap=PROBABILITY_COLORMAP,
                                       clim=(0, 1),
                                       line_width=1.5, name="edges", reset_camera=False, render=False,
-                                      scalar_bar_args=bar_args("P(seam)", "%.1f"))
+                                      scalar_bar_args=bar_args("P(seam)", "%.1f", BAR_Y, BAR_HEIGHT))
         space_bar_title(p, "P(seam)")
-        self.seams_poly = pv.PolyData(mesh.vertices, lines=np.zeros(0, dtype=np.int64))
+        self.candidates_poly = pv.PolyData(mesh.vertices, lines=NO_LINES)
+        self.candidates_poly.cell_data["seam probability"] = np.zeros(0, dtype=np.float32)
+        self.candidates_actor = p.add_mesh(self.candidates_poly, scalars="seam probability", clim=(0, 1),
+                                           cmap=PROBABILITY_COLORMAP, line_width=2.5, name="candidates",
+                                           reset_camera=False, render=False, pickable=False,
+                                           show_scalar_bar=False)
+        self.cuts_poly = pv.PolyData(mesh.vertices, lines=NO_LINES)
+        self.cuts_actor = p.add_mesh(self.cuts_poly, color=CUT_COLOR, line_width=4, name="cuts",
+                                     reset_camera=False, render=False, pickable=False)
+        self._cut_edges = np.zeros(0, dtype=np.int64)
+        self.seams_poly = pv.PolyData(mesh.vertices, lines=NO_LINES)
         self.seams_actor = p.add_mesh(self.seams_poly, color=SEAM_COLOR, line_width=5, name="seams",
                                       reset_camera=False, render=False, render_lines_as_tubes=False)
+        self.legend = add_legend(p, LEGEND_3D, LEGEND_SIZE)
         self.picker.InitializePickList()
         self.picker.AddPickList(self.edges_actor)
         self.picker.AddPickList(self.surface_actor)
@@ -86,16 +118,46 @@ class MeshView(PlotView):
         values = np.zeros(self.doc.mesh.n_edges, np.float32) if probs is None else probs
         self.edges_poly.cell_data["seam probability"][:] = values
         self.edges_poly.Modified()
-        self.edges_actor.SetVisibility(probs is not None)
+        likely = np.flatnonzero(values >= CANDIDATE_MIN)
+        poly = pv.PolyData(self.doc.mesh.vertices, lines=lines_cells(self.doc.mesh.edges[likely]) if len(likely)
+                           else NO_LINES)
+        poly.cell_data["seam probability"] = np.asarray(values[likely], dtype=np.float32)
+        self.candidates_poly.copy_from(poly)
+        self._show_edges(probs is not None)
+        self.request_render()
+
+    def _show_edges(self, have_probabilities: bool) -> None:
+        """The wireframe (every edge) or only the likely seams; the P(seam) bar whenever there are probabilities."""
+        self.edges_actor.SetVisibility(self.wireframe)
+        self.candidates_actor.SetVisibility(have_probabilities and not self.wireframe)
         for bar in getattr(self.plotter, "scalar_bars", {}).values():
-            bar.SetVisibility(probs is not None)
+            bar.SetVisibility(have_probabilities)
+
+    def set_wireframe(self, on: bool) -> None:
+        """View > Show wireframe: draw every mesh edge (coloured by probability) instead of only the likely seams."""
+        self.wireframe = bool(on)
+        if self.edges_actor is not None:
+            self._show_edges(self.doc.probabilities is not None)
+            self.request_render()
+
+    def on_unwrap(self) -> None:
+        """Draw the added cuts of the shown UV map (edges the unwrap cut beyond the seams)."""
+        result = self.doc.unwrap_result
+        if self.cuts_poly is None or result is None:
+            return
+        cuts = np.asarray(getattr(result, "added_cut_edges", NO_LINES), dtype=np.int64)
+        if np.array_equal(cuts, self._cut_edges):
+            return  # the same cuts (the usual case): no render
+        self._cut_edges = cuts
+        self.cuts_poly.lines = lines_cells(self.doc.mesh.edges[cuts]) if len(cuts) else NO_LINES
+        self.cuts_poly.Modified()
         self.request_render()
 
     def on_seams(self) -> None:
         if self.seams_poly is None or self.doc.seams is None:
             return
         seam_edges = self.doc.mesh.edges[self.doc.seams]
-        self.seams_poly.lines = lines_cells(seam_edges) if len(seam_edges) else np.zeros(0, dtype=np.int64)
+        self.seams_poly.lines = lines_cells(seam_edges) if len(seam_edges) else NO_LINES
         self.seams_poly.Modified()
         self.on_faces()
         self.render_now()  # new seams are the live result: render before the panels repaint (see PlotView)
@@ -110,8 +172,18 @@ class MeshView(PlotView):
         self.request_render()
 
     def reset_view(self) -> None:
-        self.plotter.view_isometric(render=False)
-        self.plotter.reset_camera(render=False)
+        """Frame the mesh upright (its detected up axis up on screen), seen from the front, filling the view."""
+        if self.doc.mesh is None:
+            self.plotter.view_isometric(render=False)
+            self.plotter.reset_camera(render=False)
+            self.request_render()
+            return
+        width, height = self.plotter.renderer.GetSize()
+        camera = self.plotter.camera
+        self.frame = framing.front_frame(self.doc.mesh.vertices, camera.GetViewAngle(),
+                                         width / height if width > 0 and height > 0 else 1.0)
+        frame = self.frame
+        self.plotter.camera_position = [tuple(frame.position), tuple(frame.center), tuple(frame.up)]
         self.request_render()
 
     # --- picking -----------------------------------------------------------------------------------------------
