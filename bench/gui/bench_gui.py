@@ -1,15 +1,13 @@
 """App responsiveness on a 10k-face mesh: slider -> seams / UV view shown, open -> prediction shown, UI stalls
 while a retrain runs. Prints a markdown table and writes bench/results/gui.md.
 
-    python -m bench.gui.bench_gui [--runs 5] [--mesh MESH.obj]
+    python -m bench.gui.bench_gui [--runs 5] [--mesh MESH.obj] [--model DIR --name TABLE]
 
 Without a display it re-runs itself under xvfb-run. Times are wall-clock from the user's action to the end of the
 render that shows its result (the render itself included; Xvfb renders with Mesa's software OpenGL). The mesh is
 the MakeHuman body decimated (seams kept) to 10000 faces when ../shared/data is present, else the demo character.
-The model is the bundled one when present, else an untrained network of the fast default architecture (the same
-work per prediction).
-
-The only bench module that imports ``graphseam_gui`` (tests/test_bench_layering.py): it measures the app itself.
+The model is ``--model``, else the bundled one when present, else an untrained network of the fast default
+architecture (the same work per prediction). The only bench module that imports ``graphseam_gui`` (tests/test_bench_layering.py): it measures the app itself.
 """
 
 from __future__ import annotations
@@ -364,6 +362,8 @@ def main(argv=None) -> int:
     parser.add_argument("--retrain-epochs", type=int, default=20)
     parser.add_argument("--stall-only", action="store_true", help="only the retrain stalls; print, write nothing")
     parser.add_argument("--baseline", action="store_true", help="also the stalls with the app's measures off")
+    parser.add_argument("--model", help="model folder (default: the bundled one)")
+    parser.add_argument("--name", default="gui", help="results table name (default gui)")
     args = parser.parse_args(argv)
 
     from PySide6 import QtWidgets
@@ -371,7 +371,7 @@ def main(argv=None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="bench_gui_"))
     os.environ["GRAPHSEAM_HOME"] = str(tmp / "home")
     mesh_path, mesh_what = bench_mesh(tmp, args.mesh)
-    mdir, model_what = model_dir(tmp)
+    mdir, model_what = (Path(args.model), f"`{args.model}`") if args.model else model_dir(tmp)
 
     from graphseam_gui.main_window import MainWindow
 
@@ -390,7 +390,7 @@ def main(argv=None) -> int:
         print("\n".join(stall_lines(stalls)))
         window.close()
         return 0
-    write_table("gui", report_text(args, mesh, mesh_what, model_what, opened, slid, trained, stalls, probe, predict_s))
+    write_table(args.name, report_text(args, mesh, mesh_what, model_what, opened, slid, trained, stalls, probe, predict_s))
     window.close()
     shutil.rmtree(tmp, ignore_errors=True)
     return 0

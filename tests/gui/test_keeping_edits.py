@@ -230,14 +230,25 @@ def test_opening_another_mesh_keeps_the_unsaved_edits_of_the_current_one(window,
 # --- the window stays live ---------------------------------------------------------------------------------------
 
 def test_a_label_edit_renders_the_3d_view_once(window):
-    """The update's seams of a label edit are the labels already shown: dropped, not rendered again."""
-    doc = window.doc
+    """The update's seams of a label edit are the labels already shown: dropped, not rendered again. (The edit's
+    UV maps, preview then refined, may each bring other added cuts, which the 3D view draws: a render each.)"""
+    doc, view = window.doc, window.view3d
     doc.set_seam_source("labels")
     assert doc.wait_idle(60000)
-    renders, dropped = window.view3d.renders, doc.dropped_seams
-    doc.add_edges(some_edges(doc, 3))
-    assert doc.wait_idle(60000)
-    assert doc.dropped_seams == dropped + 1 and window.view3d.renders == renders + 1
+    cut_renders, shown = [], [view._cut_edges]
+
+    def track():  # connected after the view's own slot: did that slot draw new cuts?
+        cut_renders.append(view._cut_edges is not shown[0])
+        shown[0] = view._cut_edges
+
+    doc.unwrap_changed.connect(track)
+    try:
+        renders, dropped = view.renders, doc.dropped_seams
+        doc.add_edges(some_edges(doc, 3))
+        assert doc.wait_idle(60000)
+    finally:
+        doc.unwrap_changed.disconnect(track)
+    assert doc.dropped_seams == dropped + 1 and view.renders == renders + 1 + sum(cut_renders)
     assert np.array_equal(doc.seams, doc.labels) and doc.unwrap_seams is doc.seams
 
 
