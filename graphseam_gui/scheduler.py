@@ -51,8 +51,12 @@ class Scheduler(QtCore.QObject):
     # --- what the processes hold -------------------------------------------------------------------------------
 
     def send_mesh(self, mesh) -> None:
-        """The document has a new mesh: a file still loading no longer replaces it, and both processes get it."""
+        """The document has a new mesh: a file still loading no longer replaces it, and both processes get it.
+        Predictions and updates still running are of the old mesh: their results and failures (the process may
+        already hold the new mesh when it runs one) are dropped."""
         self._open_generation += 1
+        self._predict_generation += 1
+        self._update_generation += 1
         data = pickled(mesh)  # once for both processes (0.2-0.4 s at 1M faces)
         self._updates.put_pickled("mesh", data)
         self._refiner.put_pickled("mesh", data)
@@ -115,7 +119,8 @@ class Scheduler(QtCore.QObject):
         gen = self._predict_generation
         job = self._updates.submit(pipeline.predict_job, Ref("mesh"), Ref("model"), channel="predict")
         job.signals.message.connect(lambda kind, payload, g=gen: self._on_prediction(g, kind, payload))
-        job.signals.failed.connect(self._on_failed)
+        job.signals.failed.connect(lambda message, g=gen: self._on_failed(message) if g == self._predict_generation
+                                   else self._emit_idle())
         job.signals.finished.connect(self._emit_idle)
         doc.status.emit("predicting seams...")
         self._emit_idle()

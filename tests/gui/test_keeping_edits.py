@@ -213,6 +213,7 @@ def test_a_recovery_of_another_mesh_names_it_and_the_requested_mesh_opens(window
 
 def test_opening_another_mesh_keeps_the_unsaved_edits_of_the_current_one(window, tmp_path):
     doc = window.doc
+    errors = len(window.errors)
     doc.add_edges(some_edges(doc, 7))
     edited = doc.labels.copy()
     said = []
@@ -225,6 +226,22 @@ def test_opening_another_mesh_keeps_the_unsaved_edits_of_the_current_one(window,
     (_path, kept), = kept_with(edited)
     assert kept.mesh_key == "demo:0"
     assert any("unsaved edits of the demo character" in line and "kept" in line for line in said)
+    # the edit's update, still running for the demo when the sphere opened, is dropped without an error
+    assert doc.wait_idle(60000) and window.errors[errors:] == []
+
+
+def test_jobs_of_a_replaced_mesh_neither_show_results_nor_fail_aloud(window):
+    """A prediction or update still running when another mesh opens may run in a process that already holds the
+    new mesh (and fail there): both its results and its failure are dropped."""
+    doc, scheduler = window.doc, window.doc.scheduler
+    assert doc.wait_idle(60000)
+    errors = len(window.errors)
+    update, predict = scheduler._update_generation, scheduler._predict_generation
+    scheduler.send_mesh(doc.mesh)  # what Document.set_mesh does for a new mesh
+    scheduler._on_update_failed(update, "seams must have shape (480,), got (11712,)")
+    scheduler._on_update(update, "seams", None)  # would fail if it were not dropped
+    scheduler._on_prediction(predict, "done", None)
+    assert window.errors[errors:] == []
 
 
 # --- the window stays live ---------------------------------------------------------------------------------------
