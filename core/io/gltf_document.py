@@ -52,6 +52,13 @@ class GltfDocument:
             pass
         raise self.error(f"{_SINGULAR.get(kind, kind)} {brief(ref)} is referenced but does not exist")
 
+    def object(self, kind: str, ref) -> dict:
+        """:meth:`item` that must be a JSON object (a clear error naming it otherwise)."""
+        found = self.item(kind, ref)
+        if not isinstance(found, dict):
+            raise self.error(f"{_SINGULAR.get(kind, kind)} {brief(ref)} is not a JSON object")
+        return found
+
     def refs(self, kind: str) -> list:
         coll = self.doc.get(kind) or []
         return list(range(len(coll))) if isinstance(coll, list) else list(coll)
@@ -61,9 +68,7 @@ class GltfDocument:
         key = ref if _hashable(ref) else repr(ref)
         if key in self._buffers:
             return self._buffers[key]
-        buf = self.item("buffers", ref)
-        if not isinstance(buf, dict):
-            raise self.error(f"buffer {brief(ref)} is not a JSON object")
+        buf = self.object("buffers", ref)
         uri = buf.get("uri")
         length = buf.get("byteLength")
         if length is not None and (not isinstance(length, int) or isinstance(length, bool) or length < 0):

@@ -16,7 +16,7 @@ import numpy as np
 from core.errors import MeshError, warn_repair
 from core.io.files import read_mesh_bytes
 from core.io.gltf_document import GltfDocument, parse_container
-from core.io.gltf_scene import check_instanced_faces, mesh_item, named_instances
+from core.io.gltf_scene import check_instanced_faces, named_instances
 from core.io.polygons import weld_positions
 from core.limits import brief, brief_text
 from core.mesh import Mesh
@@ -145,7 +145,7 @@ def _mesh_geometry(d: GltfDocument, m, name: str):
     """One mesh in its own coordinates, welded: ``(vertices (n,3), faces (F,3), corner UVs (F,3,2) with NaN for
     faces of primitives without TEXCOORD_0, whether any face has UVs, degenerate faces dropped)``, or None when
     the mesh has no triangle primitive."""
-    prims = mesh_item(d, m).get("primitives") or []
+    prims = d.object("meshes", m).get("primitives") or []
     pos_parts, tri_parts, uv_parts = [], [], []
     bases: dict = {}  # POSITION accessor -> its first vertex: primitives sharing positions share vertices
     base = 0

@@ -54,18 +54,11 @@ def _scene_roots(d: GltfDocument) -> list:
         scene = d.item("scenes", scene_ref)
         roots = scene.get("nodes", []) if isinstance(scene, dict) else None
     else:
-        children = {c for ref in d.refs("nodes") for c in _node(d, ref).get("children", [])}
+        children = {c for ref in d.refs("nodes") for c in d.object("nodes", ref).get("children", [])}
         roots = [ref for ref in d.refs("nodes") if ref not in children]
     if not isinstance(roots, list):
         raise d.error("a scene's nodes must be a list")
     return roots
-
-
-def _node(d: GltfDocument, ref) -> dict:
-    node = d.item("nodes", ref)
-    if not isinstance(node, dict):
-        raise d.error(f"node {brief(ref)} is not a JSON object")
-    return node
 
 
 def _children(d: GltfDocument, node: dict, ref) -> list:
@@ -73,7 +66,7 @@ def _children(d: GltfDocument, node: dict, ref) -> list:
     if not isinstance(children, list):
         raise d.error(f"node {brief(ref)}: children must be a list")
     for c in children:
-        _node(d, c)  # a dangling or malformed reference is an error here, before it is used as a key
+        d.object("nodes", c)  # a dangling or malformed reference is an error here, before it is used as a key
     return children
 
 
@@ -90,7 +83,7 @@ def check_hierarchy(d: GltfDocument, roots: list) -> None:
     paths: dict = {}  # node instances in the subtree of one instance of the node
     places: dict = {}  # mesh placements in that subtree
     for root in roots:
-        node = _node(d, root)
+        node = d.object("nodes", root)
         if state.get(root) == 2:
             continue
         stack = [[root, 0, node, _children(d, node, root)]]
@@ -107,7 +100,7 @@ def check_hierarchy(d: GltfDocument, roots: list) -> None:
                     if len(stack) >= MAX_GRAPH_DEPTH:
                         raise d.error(f"node hierarchy deeper than {MAX_GRAPH_DEPTH} levels")
                     state[c] = 1
-                    child = _node(d, c)
+                    child = d.object("nodes", c)
                     stack.append([c, 0, child, _children(d, child, c)])
                 continue
             stack.pop()
@@ -134,35 +127,28 @@ def _mesh_instances(d: GltfDocument) -> list[tuple[object, np.ndarray, str]]:
     stack = [(ref, np.eye(4)) for ref in reversed(roots)]
     while stack:
         ref, parent = stack.pop()
-        node = _node(d, ref)
+        node = d.object("nodes", ref)
         if ref not in local:
             local[ref] = _node_matrix(d, node)
         world = parent @ local[ref]
         for m in _mesh_refs(node):
             # Skinned meshes are defined in bind pose: the spec says to ignore the node's own transform.
             matrix = np.eye(4) if "skin" in node else world
-            name = node.get("name") or mesh_item(d, m).get("name") or f"mesh{m}"
+            name = node.get("name") or d.object("meshes", m).get("name") or f"mesh{m}"
             out.append((m, matrix, str(name)))
         for c in reversed(node.get("children", [])):
             stack.append((c, world))
     placed = {repr(m) for m, _, _ in out}
     for m in d.refs("meshes"):
         if repr(m) not in placed:
-            out.append((m, np.eye(4), str(mesh_item(d, m).get("name") or f"mesh{m}")))
+            out.append((m, np.eye(4), str(d.object("meshes", m).get("name") or f"mesh{m}")))
     return out
-
-
-def mesh_item(d: GltfDocument, ref) -> dict:
-    mesh = d.item("meshes", ref)
-    if not isinstance(mesh, dict):
-        raise d.error(f"mesh {brief(ref)} is not a JSON object")
-    return mesh
 
 
 def _declared_triangles(d: GltfDocument, m) -> int:
     """Triangles mesh ``m`` declares (from its accessors' counts, before reading any buffer)."""
     total = 0
-    for prim in mesh_item(d, m).get("primitives") or []:
+    for prim in d.object("meshes", m).get("primitives") or []:
         if not isinstance(prim, dict) or prim.get("mode", 4) not in (4, 5, 6):
             continue
         ref = prim.get("indices")
@@ -214,7 +200,7 @@ def named_instances(d: GltfDocument, group: str | None) -> tuple[list, list[str]
     instances = _mesh_instances(d)
     names = _unique_names([name for _, _, name in instances])
     if group is not None:
-        mesh_names = [str(mesh_item(d, m).get("name")) for m, _, _ in instances]
+        mesh_names = [str(d.object("meshes", m).get("name")) for m, _, _ in instances]
         keep = [i for i in range(len(instances)) if names[i] == group or mesh_names[i] == group]
         if not keep:
             raise d.error(f"no mesh or node named {brief(group)}; meshes are: {brief_text(', '.join(names[:20]))}")
