@@ -42,26 +42,25 @@ def draw_panel(layout, context) -> None:
         layout.label(text=settings.last_result)
 
 
-class GRAPHSEAM_PT_view3d(bpy.types.Panel):
+class _GraphSeamSidebar:
+    """What both sidebar panels share (Blender's mixin idiom: the panel classes add the editor)."""
+
+    bl_label = "GraphSeam"
+    bl_region_type = "UI"
+    bl_category = "GraphSeam"
+
+    def draw(self, context):
+        draw_panel(self.layout, context)
+
+
+class GRAPHSEAM_PT_view3d(_GraphSeamSidebar, bpy.types.Panel):
     bl_idname = "GRAPHSEAM_PT_view3d"
-    bl_label = "GraphSeam"
     bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "GraphSeam"
-
-    def draw(self, context):
-        draw_panel(self.layout, context)
 
 
-class GRAPHSEAM_PT_uv(bpy.types.Panel):
+class GRAPHSEAM_PT_uv(_GraphSeamSidebar, bpy.types.Panel):
     bl_idname = "GRAPHSEAM_PT_uv"
-    bl_label = "GraphSeam"
     bl_space_type = "IMAGE_EDITOR"
-    bl_region_type = "UI"
-    bl_category = "GraphSeam"
-
-    def draw(self, context):
-        draw_panel(self.layout, context)
 
 
 CLASSES = (GRAPHSEAM_PT_view3d, GRAPHSEAM_PT_uv)
