@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.common import DATA, machine_line, write_table
+from bench.gui.display import ensure_display
 
 CLOTHES = DATA / "makehuman" / "clothes"
 STYLE_MESHES = ("female_sportsuit01", "male_casualsuit02", "male_casualsuit04")
@@ -296,17 +297,6 @@ def run_scenario(app, window, overrides: dict | None = None, spacing_ms: int = 2
 
 # --- the benchmark -------------------------------------------------------------------------------------------------
 
-def ensure_display() -> None:
-    """Re-run this module under ``xvfb-run`` when there is no display (as ``bench.gui.bench_gui`` does)."""
-    if os.environ.get("DISPLAY") or os.environ.get("GRAPHSEAM_BENCH_CHILD"):
-        return
-    if shutil.which("xvfb-run") is None:
-        sys.exit("bench_artist_loop needs a display or xvfb-run")
-    os.environ["GRAPHSEAM_BENCH_CHILD"] = "1"
-    os.execvp("xvfb-run", ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", sys.executable, "-m", __spec__.name,
-                           *sys.argv[1:]])
-
-
 def retrain_text(overrides: dict) -> str:
     from graphseam_gui import pipeline
 
@@ -357,7 +347,7 @@ def report_text(result: dict, overrides: dict, spacing_ms: int, seconds: float) 
 
 
 def main(argv=None) -> int:
-    ensure_display()
+    ensure_display(__spec__.name)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--epochs", type=int, help="retrain at most this many epochs (default: the app's)")
     parser.add_argument("--seconds", type=float, help="retrain budget in seconds (default: the app's)")

@@ -22,21 +22,10 @@ import time
 from pathlib import Path
 
 from bench.common import machine_line, write_table
+from bench.gui.display import ensure_display
 from bench.synthetic import BASE_BODY, mh_body_10k
 
 TARGETS = {"slider_seams": 0.100, "slider_uv": 0.300, "open_predict": 2.0, "stall": 0.100}
-
-
-def ensure_display() -> None:
-    """Re-run this module under ``xvfb-run`` when there is no display, the same way (``python -m
-    bench.gui.bench_gui ARGS``, in the same folder)."""
-    if os.environ.get("DISPLAY") or os.environ.get("GRAPHSEAM_BENCH_CHILD"):
-        return
-    if shutil.which("xvfb-run") is None:
-        sys.exit("bench_gui needs a display or xvfb-run")
-    os.environ["GRAPHSEAM_BENCH_CHILD"] = "1"
-    os.execvp("xvfb-run", ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", sys.executable, "-m", __spec__.name,
-                           *sys.argv[1:]])
 
 
 def bench_mesh(tmp: Path, override: str | None):
@@ -355,7 +344,7 @@ def report_text(args, mesh, mesh_what, model_what, opened, slid, trained, stalls
 
 
 def main(argv=None) -> int:
-    ensure_display()
+    ensure_display(__spec__.name)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--mesh")
