@@ -55,16 +55,17 @@ def _vertex_edges(mesh: Mesh, usable: np.ndarray) -> sp.csr_matrix:
     return sp.csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(mesh.n_vertices, mesh.n_edges))
 
 
-def _near_along_seams(mesh: Mesh, start: int, seam_incident: sp.csr_matrix, depth: int) -> set[int]:
+def _near_along_seams(endpoints: tuple[list, list], start: int, seam_incident: sp.csr_matrix, depth: int) -> set[int]:
     """Vertices within ``depth`` seam edges of ``start`` (a bridge to them would only cut a sliver off its own
-    seam)."""
-    edges, indptr, indices = mesh.edges, seam_incident.indptr, seam_incident.indices
+    seam). ``endpoints``: the two endpoint columns of ``mesh.edges`` as lists (list indexing keeps the searches fast)."""
+    first, second = endpoints
+    indptr, indices = seam_incident.indptr, seam_incident.indices
     seen, frontier = {start}, [start]
     for _ in range(depth):
         nxt = []
         for v in frontier:
             for e in indices[indptr[v]:indptr[v + 1]].tolist():
-                for w in edges[e].tolist():
+                for w in (first[e], second[e]):
                     if w not in seen:
                         seen.add(w)
                         nxt.append(w)
@@ -72,18 +73,19 @@ def _near_along_seams(mesh: Mesh, start: int, seam_incident: sp.csr_matrix, dept
     return seen
 
 
-def _best_bridge(mesh: Mesh, start: int, cost: np.ndarray, incident: sp.csr_matrix, is_target: np.ndarray,
+def _best_bridge(endpoints: tuple[list, list], start: int, cost: list, incident: sp.csr_matrix, is_target: np.ndarray,
                  max_gap: int, excluded: set[int]) -> tuple[float, list[int]] | None:
     """The cheapest path (sum of ``cost``) of at most ``max_gap`` usable edges from ``start`` to a target vertex
-    not in ``excluded``, entering no target before its end; ``(cost, edge ids)`` or None."""
-    edges = mesh.edges
+    not in ``excluded``, entering no target before its end; ``(cost, edge ids)`` or None. ``endpoints`` and ``cost``:
+    the endpoint columns of ``mesh.edges`` and the edge costs, as lists."""
+    first, second = endpoints
     indptr, indices = incident.indptr, incident.indices
     best: tuple[float, list[int]] | None = None
-    # (cost so far, hops, vertex, path); a label-setting search over (vertex, hops) states.
-    heap = [(0.0, 0, start, [])]
+    # (cost so far, hops, vertex, path, the path's vertices); a label-setting search over (vertex, hops) states.
+    heap = [(0.0, 0, start, [], (start,))]
     settled: dict[tuple[int, int], float] = {}
     while heap:
-        c, hops, v, path = heapq.heappop(heap)
+        c, hops, v, path, visited = heapq.heappop(heap)
         if best is not None and c >= best[0]:
             break
         if v != start and is_target[v]:
@@ -95,16 +97,16 @@ def _best_bridge(mesh: Mesh, start: int, cost: np.ndarray, incident: sp.csr_matr
         for e in indices[indptr[v]:indptr[v + 1]].tolist():
             if path and e == path[-1]:
                 continue
-            a, b = edges[e]
-            w = int(b if a == v else a)
-            if w == start or any(w in edges[x] for x in path):
+            a = first[e]
+            w = second[e] if a == v else a
+            if w in visited:  # the start, or a vertex the path already went through: no loops
                 continue
-            nc = c + float(cost[e])
+            nc = c + cost[e]
             key = (w, hops + 1)
             if settled.get(key, np.inf) <= nc:
                 continue
             settled[key] = nc
-            heapq.heappush(heap, (nc, hops + 1, w, path + [e]))
+            heapq.heappush(heap, (nc, hops + 1, w, path + [e], visited + (w,)))
     return best
 
 
@@ -127,10 +129,11 @@ def close_gaps(mesh: Mesh, probabilities: np.ndarray, seams: np.ndarray, eligibl
         return seams
     is_target = (deg > 0) | boundary
     seam_incident = _vertex_edges(mesh, seams)
+    endpoints, cost_list = (mesh.edges[:, 0].tolist(), mesh.edges[:, 1].tolist()), cost.tolist()
     candidates = []
     for v in ends.tolist():
-        near = _near_along_seams(mesh, v, seam_incident, 2 * max_gap + 2)
-        found = _best_bridge(mesh, v, cost, incident, is_target, max_gap, near)
+        near = _near_along_seams(endpoints, v, seam_incident, 2 * max_gap + 2)
+        found = _best_bridge(endpoints, v, cost_list, incident, is_target, max_gap, near)
         if found is not None and found[0] / len(found[1]) <= limit:
             candidates.append((found[0] / len(found[1]), v, found[1]))
     candidates.sort(key=lambda t: (t[0], t[1]))
