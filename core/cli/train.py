@@ -45,6 +45,11 @@ def register(sub) -> None:
                                   "network are kept, so --arch, --hidden, --layers and --dual cannot be given")
     p.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto",
                    help="where to train: auto (default: the GPU when torch sees one, else the CPU), cpu or cuda")
+    p.add_argument("--workers", type=int,
+                   help="train data-parallel on this many Ray workers of one CPU each (needs the batch extra; every "
+                        "step averages the workers' gradients: docs/batch.md); default: one process")
+    p.add_argument("--address", help="an existing Ray cluster for --workers (e.g. 127.0.0.1:6379); default: Ray "
+                                     "started in this process")
     p.add_argument("--out", required=True, help="model folder to write (replaced atomically if it exists)")
     p.set_defaults(func=run)
 
@@ -117,6 +122,9 @@ def fine_tune_config(args, config: TrainConfig, initial) -> TrainConfig:
 
 
 def run(args) -> int:
+    distributed = args.workers is not None or args.address is not None
+    if distributed and args.device == "cuda":
+        raise GraphSeamError("--workers trains on CPU workers: drop --device cuda")
     config = build_config(args)
     initial = None
     if args.init:
@@ -137,9 +145,16 @@ def run(args) -> int:
                     print("no --val given and only one mesh: training without validation (the training loss "
                           "selects the best epoch)", file=sys.stderr)
         from core.learn.checkpoint import save_model
-        from core.learn.training import train
 
-        result = train(train_set, val_set, config, progress=bar, initial=initial, device=args.device)
+        if distributed:
+            from core.learn.distributed import train_distributed
+
+            result = train_distributed(train_set, val_set, config, workers=args.workers or 2, address=args.address,
+                                       progress=bar, initial=initial)
+        else:
+            from core.learn.training import train
+
+            result = train(train_set, val_set, config, progress=bar, initial=initial, device=args.device)
     metadata = {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                 "training_seconds": round(result.seconds, 3)}
     save_model(args.out, result.model, metadata)

@@ -4,7 +4,9 @@ N Ray actors (one CPU each) join one ``torch.distributed`` process group over gl
 wrapped in ``DistributedDataParallel``: rank ``r`` holds the training meshes ``r, r + N, ...`` (their graphs built
 there, in parallel) and every optimizer step averages the gradients of the N ranks' batches, so a step sees
 ``N * batch_meshes`` meshes and an epoch takes ``1/N`` of the steps. Each step runs the single-process trainer's
-own step (``core.learn.training._train_epoch``: the same loss, learning-rate schedule and batching). After every
+own step (``core.learn.training._train_epoch``: the same loss, learning-rate schedule and batching), with each
+rank's loss over the mean of the ranks' weight sums, and each mesh in the endpoint order it has in one process: a
+step of N ranks of one mesh each is exactly one process's step over those N meshes joined. After every
 epoch the loss sums are all-reduced, rank 0 evaluates the validation meshes (``evaluate_graphs``) and decides, for
 all ranks, on the kept weights, early stopping and the time budget exactly as :func:`core.learn.training.train`
 does; it returns the best weights, which the driver loads into the :class:`SeamModel` it returns. Ray starts in
@@ -75,7 +77,8 @@ def _fit(config, train_pairs: list, val_pairs: list, initial_state, rank: int, w
 
     start = time.perf_counter() - (time.time() - start)
     tr.seed_everything(config.seed)
-    graphs = tr._prepare(train_pairs, config, "training set", seed_base=config.seed * 100_003 + 1 + rank * 7919)
+    graphs = tr._prepare(train_pairs, config, "training set", seed_base=config.seed * 100_003 + 1, stride=world,
+                         offset=rank)  # this rank's share is train_set[rank::world] (train_distributed)
     val_graphs = tr._prepare(val_pairs, config, "validation set", seed_base=None) if rank == 0 else []
     tr.seed_everything(config.seed)
     model = build_model(config.features, config.model)
@@ -87,6 +90,13 @@ def _fit(config, train_pairs: list, val_pairs: list, initial_state, rank: int, w
     optimizer = torch.optim.Adam(ddp.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     weight = torch.tensor([1.0, config.seam_weight], dtype=torch.float32)
     rng = np.random.default_rng(config.seed + rank)
+    def mean_weight(weight_sum: float) -> float:
+        """The mean over the ranks of this step's weight sums: with DDP's averaging of the gradients, each mesh
+        counts by its weight as in one process's joined batch (not each rank's batch equally)."""
+        total = torch.tensor([weight_sum], dtype=torch.float64)
+        dist.all_reduce(total)
+        return float(total) / world
+
     counts = torch.tensor([len(graphs)], dtype=torch.int64)
     dist.all_reduce(counts, op=dist.ReduceOp.MAX)
     steps = -(-int(counts) // config.batch_meshes)  # every rank takes the same number of steps
@@ -95,7 +105,8 @@ def _fit(config, train_pairs: list, val_pairs: list, initial_state, rank: int, w
     for epoch in range(config.max_epochs):
         order = rng.permutation(len(graphs))
         epoch_graphs = [graphs[order[i % len(graphs)]] for i in range(steps * config.batch_meshes)]
-        loss_sum, weight_sum, _ = tr._train_epoch(ddp, optimizer, epoch_graphs, config, weight, epoch, start, None)
+        loss_sum, weight_sum, _ = tr._train_epoch(ddp, optimizer, epoch_graphs, config, weight, epoch, start, None,
+                                                  step_weight=mean_weight)
         sums = torch.tensor([loss_sum, weight_sum], dtype=torch.float64)
         dist.all_reduce(sums)
         decision = torch.zeros(1, dtype=torch.int64)

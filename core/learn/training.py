@@ -108,7 +108,11 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-def _prepare(pairs, config: TrainConfig, what: str, seed_base: int | None) -> list[_Graph]:
+def _prepare(pairs, config: TrainConfig, what: str, seed_base: int | None, stride: int = 1,
+             offset: int = 0) -> list[_Graph]:
+    """The pairs' graphs; pair ``i`` of a training set gets the endpoint order of seed ``seed_base + offset +
+    stride * i``: the seed of its index in the whole set when ``pairs`` is a data-parallel rank's share
+    ``whole[offset::stride]``, so that every mesh is seen in the same order as in one process."""
     graphs = []
     for i, pair in enumerate(pairs):
         try:
@@ -120,7 +124,7 @@ def _prepare(pairs, config: TrainConfig, what: str, seed_base: int | None) -> li
             raise GraphSeamError(f"{mesh.name}: seam labels have shape {seams.shape}, expected ({mesh.n_edges},) "
                                  "(one per canonical edge)")
         seams = seams.astype(bool)
-        seed = None if seed_base is None else seed_base + i
+        seed = None if seed_base is None else seed_base + offset + stride * i
         x, edge_index, dual = prepare_graph(mesh, config.features, config.model, seed=seed,
                                             cache=seed_base is None)
         y = torch.from_numpy(seams[dual.node_edge].astype(np.int64))
@@ -271,9 +275,13 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
 
 
 def _train_epoch(network, optimizer: torch.optim.Optimizer, graphs: list[_Graph], config: TrainConfig,
-                 weight: torch.Tensor, epoch: int, start: float, cancel: CancelToken | None):
+                 weight: torch.Tensor, epoch: int, start: float, cancel: CancelToken | None, step_weight=None):
     """One pass over ``graphs`` (already in this epoch's order), ``config.batch_meshes`` joined per optimizer step.
-    Returns ``(weighted loss sum, weight sum, interrupted by cancel)``."""
+    Returns ``(weighted loss sum, weight sum, interrupted by cancel)``.
+
+    A step's loss is its weighted loss sum over ``step_weight(its weight sum)`` (default: that weight sum, the
+    weighted mean). Data-parallel ranks pass the mean of all ranks' weight sums, so that averaging their gradients
+    gives exactly the gradient of one process's step over all their meshes joined (``core.learn.distributed``)."""
     loss_sum, weight_sum = 0.0, 0.0
     for b in range(0, len(graphs), config.batch_meshes):
         if cancel is not None and cancel.cancelled:
@@ -285,7 +293,7 @@ def _train_epoch(network, optimizer: torch.optim.Optimizer, graphs: list[_Graph]
         logits = network(x, edge_index)
         ls, ws = _weighted_loss_sums(logits, y, weight)
         optimizer.zero_grad(set_to_none=True)
-        (ls / ws).backward()
+        (ls / (ws if step_weight is None else step_weight(ws))).backward()
         optimizer.step()
         loss_sum += float(ls.detach())
         weight_sum += ws
