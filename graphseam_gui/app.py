@@ -19,9 +19,17 @@ from .main_window import MainWindow
 SCREENSHOT_TIMEOUT_MS = 120000
 
 
+def choose_platform(environ=os.environ) -> None:
+    """The views are native X11 windows (``graphseam_gui.plot_view``): on a Wayland desktop the app runs through
+    XWayland, unless the user chose a Qt platform (``QT_QPA_PLATFORM``)."""
+    if environ.get("WAYLAND_DISPLAY") and environ.get("DISPLAY") and not environ.get("QT_QPA_PLATFORM"):
+        environ["QT_QPA_PLATFORM"] = "xcb"
+
+
 def _application() -> QtWidgets.QApplication:
     app = QtWidgets.QApplication.instance()
     if app is None:
+        choose_platform()
         os.environ.setdefault("QT_API", "pyside6")
         app = QtWidgets.QApplication(sys.argv[:1])
         app.setApplicationName("GraphSeam")

@@ -231,10 +231,16 @@ class MainWindow(QtWidgets.QMainWindow, Questions):
             self.save_screenshot(path)
 
     def save_screenshot(self, path: str | Path) -> bool:
-        self.view3d.render_now()
-        self.uv_view.render_now()
+        """The window as shown, the views' own pixels painted over its grab (which sees native windows blank)."""
         QtWidgets.QApplication.processEvents()
-        return self.grab().save(str(path))
+        pixmap = self.grab()
+        painter = QtGui.QPainter(pixmap)
+        for view in (self.view3d, self.uv_view):
+            widget = view.plotter.interactor
+            if widget.isVisible():
+                painter.drawImage(QtCore.QRect(widget.mapTo(self, QtCore.QPoint(0, 0)), widget.size()), view.image())
+        painter.end()
+        return pixmap.save(str(path))
 
     def dragEnterEvent(self, event) -> None:
         if self._dropped_mesh(event.mimeData()) is not None:

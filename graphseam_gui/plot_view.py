@@ -1,12 +1,23 @@
-"""What the 3D view and the UV view share: a pyvista interactor, a cell picker, and coalesced rendering."""
+"""What the 3D view and the UV view share: a pyvista interactor, a cell picker, and coalesced rendering.
+
+The views are pyvistaqt's native-window interactor (pyvistaqt < 0.13, pinned in pyproject.toml): VTK renders into
+an X11 child window of its own, so a repaint of any other widget (a stats label, the training progress) is a plain
+raster repaint. pyvistaqt 0.13 and later draw into a QOpenGLWidget instead, and then every repaint of any widget
+makes Qt compose the whole window through OpenGL: on a software OpenGL (Mesa llvmpipe under Xvfb or a remote
+desktop) 25 ms for a status line and 38 ms more after each render of a view, measured on the 10k-face body (a render
+and its display 64 ms there, 27 ms here). The native window needs X11: on a Wayland desktop the app runs through
+XWayland (``graphseam_gui.app``). Grabbing the window does not see native windows: :meth:`PlotView.image` reads
+the view's own pixels, and the window's screenshot paints them in.
+"""
 
 from __future__ import annotations
 
 import os
+import weakref
 
 import vtk
 from pyvistaqt import QtInteractor
-from PySide6 import QtCore, QtWidgets
+from PySide6 import QtCore, QtGui, QtWidgets
 
 
 class PlotView(QtWidgets.QWidget):
@@ -15,13 +26,17 @@ class PlotView(QtWidgets.QWidget):
     Subclasses draw into ``self.plotter`` and call :meth:`request_render`; several changes in a row cost one
     render, made when control returns to the event loop. ``renders`` counts them (the benchmarks read it).
 
-    A live result (new seams, a new UV map) is rendered at once with :meth:`render_now` instead: the views are
-    QOpenGLWidgets, and any widget change (a stats label) makes Qt compose the whole window through OpenGL before a
-    0 ms timer fires, about 30 ms on a software renderer; rendering first lets one composition show both.
+    A live result (new seams, a new UV map) is rendered at once with :meth:`render_now` instead, so it shows
+    before the panels that describe it repaint. A render restarts the other views' pending renders: their 0 ms
+    timers, started before it, would otherwise run right after it, ahead of the input and timers that arrived
+    meanwhile, and the window would not answer for both renders at once.
     """
+
+    _views: weakref.WeakSet = weakref.WeakSet()  # every view: a render defers the others' pending renders
 
     def __init__(self, document, background: str, pick_tolerance: float, parent=None):
         super().__init__(parent)
+        PlotView._views.add(self)
         self.doc = document
         layout = QtWidgets.QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
@@ -39,12 +54,6 @@ class PlotView(QtWidgets.QWidget):
         self._render_timer.timeout.connect(self._render_due)
         self.renders = 0
 
-    def clear_scene(self) -> None:
-        """Remove every actor and colour bar (a new mesh is drawn from scratch); renders nothing."""
-        self.plotter.clear_actors()
-        for name in list(getattr(self.plotter, "scalar_bars", {}).keys()):
-            self.plotter.remove_scalar_bar(name, render=False)
-
     def request_render(self) -> None:
         """Render once when control returns to the event loop (many changes in a row cost one render)."""
         self._render_timer.start()
@@ -56,8 +65,18 @@ class PlotView(QtWidgets.QWidget):
         self._render_timer.stop()
         self.plotter.render()
         self.renders += 1
+        for view in PlotView._views:  # the input and timers that came during this render go first
+            if view is not self and view._render_timer.isActive():
+                view._render_timer.start()
         if self.renders == 1:
             self._choose_multisampling()
+
+    def image(self) -> QtGui.QImage:
+        """The view as rendered now (its own pixels: a grab of the window shows native windows blank)."""
+        self.render_now()
+        rgb = self.plotter.screenshot(None, return_img=True)
+        height, width = rgb.shape[:2]
+        return QtGui.QImage(rgb.tobytes(), width, height, 3 * width, QtGui.QImage.Format_RGB888).copy()
 
     def _choose_multisampling(self) -> None:
         """Keep MSAA on a GPU (free there); turn it off on a software OpenGL (Mesa llvmpipe under Xvfb or a remote

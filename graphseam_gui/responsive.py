@@ -1,8 +1,9 @@
 """Keeping the window live while a retrain runs and the artist edits: fewer renders and window compositions.
 
 Measured with ``python -m bench.gui.bench_gui`` (its retrain-while-editing rows) and a per-event profile of the UI
-thread: on a software OpenGL every render of a view costs 15-30 ms and every repaint of any widget makes Qt compose
-the whole window through OpenGL (the views are QOpenGLWidgets), 30-45 ms. While a retrain ran and the artist
+thread: on a software OpenGL every render of a view costs 15-30 ms, and (while the views were QOpenGLWidgets, before
+``graphseam_gui.plot_view`` moved to native windows) every repaint of any widget made Qt compose the whole window
+through OpenGL, 30-45 ms. While a retrain ran and the artist
 clicked, each edit cost a render and a composition (needed: the edit shows at once), then the same again when the
 update's seams came back although they were the very labels already shown, and each training epoch (14 a second on
 the 10k-face body) recomposed the window for its progress bar. On 2 cores shared with the trainer and the update

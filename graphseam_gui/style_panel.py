@@ -99,9 +99,9 @@ class StylePanel(QtWidgets.QWidget):
     def _started(self) -> None:
         self.retrain_button.setEnabled(False)
         self.cancel_button.setEnabled(True)
-        # A still bar, not Qt's busy animation: every animation frame recomposes the whole window through OpenGL
-        # (the views are QOpenGLWidgets), which on a software renderer stalled the window by 0.1-0.6 s per frame
-        # while the trainer started.
+        # A still bar, not Qt's busy animation: an animation frame repaints the bar 20 times a second for nothing
+        # (next to QOpenGLWidget views, with pyvistaqt >= 0.13, each recomposed the whole window through OpenGL:
+        # 0.1-0.6 s stalls on a software renderer while the trainer started).
         with deferred_repaint(self.progress):
             self.progress.setRange(0, 1)
             self.progress.setValue(0)
@@ -134,9 +134,9 @@ class StylePanel(QtWidgets.QWidget):
 
 @contextlib.contextmanager
 def deferred_repaint(widget):
-    """Changes inside repaint once, later. QProgressBar.setValue repaints synchronously, and next to the
-    QOpenGLWidget views every repaint makes Qt compose the whole window (20-45 ms on a software OpenGL): three of
-    them per epoch stalled the window by up to 160 ms during a retrain."""
+    """Changes inside repaint once, later. QProgressBar.setValue repaints synchronously: three repaints per epoch
+    where one will do (next to QOpenGLWidget views, with pyvistaqt >= 0.13, each made Qt compose the whole window,
+    20-45 ms on a software OpenGL, and stalled the window by up to 160 ms during a retrain)."""
     widget.setUpdatesEnabled(False)
     try:
         yield

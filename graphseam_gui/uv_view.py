@@ -41,21 +41,32 @@ class UVView(PlotView):
         self.actor = None
         self.legend = None
         self.bar_labels: dict = {}  # "compressed" / "stretched" -> the vtkTextActor at that end of the bar
+        self._framed = False  # the current mesh's first map reset the view
         document.mesh_changed.connect(self.on_mesh)
         document.unwrap_changed.connect(self.on_unwrap)
         document.selection_changed.connect(lambda _s: self.on_selection())
         document.seams_changed.connect(self.on_selection)
 
     def on_mesh(self) -> None:
-        self.clear_scene()
-        self.poly = self.actor = None
-        square = pv.PolyData(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]]),
-                             lines=np.array([5, 0, 1, 2, 3, 0]))
-        self.plotter.add_mesh(square, color="#6b6f76", line_width=1, name="unit-square", pickable=False,
-                              render=False)
-        self.legend = add_legend(self.plotter, LEGEND_UV, (0.32, 0.06))
-        self.bar_labels = {}
+        """A new mesh: no map until its first one arrives. The unit square, the legend, the map's actor and its
+        colour bar are made once and kept (adding them makes pyvista render each time); the map, its bar and the
+        bar's end labels are hidden until then, the flips and the selection outline removed."""
+        if self.legend is None:
+            square = pv.PolyData(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]]),
+                                 lines=np.array([5, 0, 1, 2, 3, 0]))
+            self.plotter.add_mesh(square, color="#6b6f76", line_width=1, name="unit-square", pickable=False,
+                                  render=False)
+            self.legend = add_legend(self.plotter, LEGEND_UV, (0.32, 0.06))
+        self._show_map(False)
+        for name in ("flips", "selection"):
+            self.plotter.remove_actor(name, reset_camera=False, render=False)
+        self._framed = False
         self.request_render()
+
+    def _show_map(self, visible: bool) -> None:
+        for actor in [self.actor, *self.bar_labels.values(), *getattr(self.plotter, "scalar_bars", {}).values()]:
+            if actor is not None:
+                actor.SetVisibility(visible)
 
     def _label_bar_ends(self) -> None:
         """Name the distortion bar's ends (shown with the first map of a mesh; the bar's range follows each map)."""
@@ -77,26 +88,29 @@ class UVView(PlotView):
         limit = symmetric_range(values)
         poly = uv_polydata(np.asarray(result.corner_uvs))
         poly.cell_data["log2 area ratio"] = values.astype(np.float32)
-        first = self.actor is None
-        self.poly = poly
-        self.actor = self.plotter.add_mesh(
-            poly, scalars="log2 area ratio", cmap="coolwarm", clim=(-limit, limit), name="uv", reset_camera=False,
-            render=False, pickable=True, scalar_bar_args=bar_args(UV_BAR_TITLE, "%.2f"))
-        # a re-added mesh joins the existing colour bar, which keeps its first range: set this map's range on both
-        self.actor.mapper.scalar_range = (-limit, limit)
+        if self.actor is None:
+            self.poly = poly
+            self.actor = self.plotter.add_mesh(
+                poly, scalars="log2 area ratio", cmap="coolwarm", clim=(-limit, limit), name="uv",
+                reset_camera=False, render=False, pickable=True, scalar_bar_args=bar_args(UV_BAR_TITLE, "%.2f"))
+            space_bar_title(self.plotter, UV_BAR_TITLE)
+            self._label_bar_ends()
+            self.picker.InitializePickList()
+            self.picker.AddPickList(self.actor)
+        else:
+            self.poly.copy_from(poly)  # the same actor shows the new map
+        self.actor.mapper.scalar_range = (-limit, limit)  # this map's own range, on the actor and its bar
         self.plotter.update_scalar_bar_range((-limit, limit), name=UV_BAR_TITLE)
-        space_bar_title(self.plotter, UV_BAR_TITLE)
-        self._label_bar_ends()
-        self.picker.InitializePickList()
-        self.picker.AddPickList(self.actor)
+        self._show_map(True)
         flipped = np.flatnonzero(np.asarray(result.flipped))
         if len(flipped):
             self.plotter.add_mesh(uv_polydata(np.asarray(result.corner_uvs)[flipped]), color=FLIP_RGB / 255.0,
                                   name="flips", reset_camera=False, render=False, pickable=False)
         else:
-            self.plotter.remove_actor("flips", render=False)
+            self.plotter.remove_actor("flips", reset_camera=False, render=False)
         self.on_selection(render=False)
-        if first:
+        if not self._framed:
+            self._framed = True
             self.reset_view()
         self.render_now()  # the live result: render before the panels repaint (see PlotView)
 
@@ -107,7 +121,7 @@ class UVView(PlotView):
         if result is None or shell < 0 or shell_of_face is None or len(result.corner_uvs) != len(shell_of_face):
             if "selection" not in self.plotter.actors:
                 return  # nothing shown, nothing to clear: no render (seams change on every slider move)
-            self.plotter.remove_actor("selection", render=False)
+            self.plotter.remove_actor("selection", reset_camera=False, render=False)
         else:
             faces = np.flatnonzero(shell_of_face == shell)
             outline = uv_polydata(np.asarray(result.corner_uvs)[faces]).extract_feature_edges(
@@ -121,11 +135,11 @@ class UVView(PlotView):
 
     def reset_view(self) -> None:
         self.plotter.view_xy(render=False)
-        self.plotter.reset_camera(render=False)
+        self.plotter.renderer.reset_camera(render=False)  # the plotter's reset_camera renders whatever it is told
         self.request_render()
 
     def pick_face(self, x: float, y: float) -> int:
-        if self.actor is None:
+        if self.actor is None or self.doc.unwrap_result is None:
             return -1
         ratio = self.plotter.interactor.devicePixelRatioF()
         height = self.plotter.interactor.height()

@@ -257,12 +257,16 @@ def test_the_live_preview_map_is_replaced_by_the_refined_one(window):
     """The UV view shows the preview map at once, then the refined (export-quality) map of the same seams."""
     doc = window.doc
     shown = []
-    doc.unwrap_changed.connect(lambda: shown.append((doc.unwrap_quality, doc.unwrap_result.report["area_distortion"],
-                                                     window.stats.values["area_distortion"].text())))
+
+    def record():
+        shown.append((doc.unwrap_quality, doc.unwrap_result.report["area_distortion"],
+                      window.stats.values["area_distortion"].text()))
+
+    doc.unwrap_changed.connect(record)
     try:
         set_threshold_for_some_seams(window, 0.93)
     finally:
-        doc.unwrap_changed.disconnect()
+        doc.unwrap_changed.disconnect(record)  # only this one: the views and the stats stay connected
     qualities = [q for q, _, _ in shown]
     assert qualities[-2:] == ["preview", "final"]
     (_, _, preview_text), (_, refined, _) = shown[-2:]
