@@ -142,7 +142,7 @@ def epoch_matched_text(args, runs: list[dict], summary: dict) -> str:
         "divides its loss by the mean of the ranks' weight sums and gives each mesh the endpoint order it has in "
         "one process, so 2 ranks of one mesh each take exactly one process's step over both meshes joined "
         "(tests/core/batch/test_distributed_train.py checks the weights agree to 1e-5). What still differs: "
-        "which meshes share a step (rank r holds meshes r, r+2, ...; one process pairs any two of its "
+        "which meshes share a step (each rank holds a random half of the meshes; one process pairs any two of its "
         "permutation) and float noise. The kept epoch is the one of lowest validation loss.", "",
         per_seed, "", stats, "", verdict, ""])
 

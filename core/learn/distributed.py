@@ -1,8 +1,9 @@
 """Data-parallel training on Ray: ``train_distributed(train_set, val_set, config, workers=N, address=None)``.
 
 N Ray actors (one CPU each) join one ``torch.distributed`` process group over gloo and train the same network
-wrapped in ``DistributedDataParallel``: rank ``r`` holds the training meshes ``r, r + N, ...`` (their graphs built
-there, in parallel) and every optimizer step averages the gradients of the N ranks' batches, so a step sees
+wrapped in ``DistributedDataParallel``: rank ``r`` holds the ``r``-th of N shares of the training meshes, drawn at
+random with the run's seed (not every N-th file, whose order may follow a pattern), their graphs built there, in
+parallel, and every optimizer step averages the gradients of the N ranks' batches, so a step sees
 ``N * batch_meshes`` meshes and an epoch takes ``1/N`` of the steps. Each step runs the single-process trainer's
 own step (``core.learn.training._train_epoch``: the same loss, learning-rate schedule and batching), with each
 rank's loss over the mean of the ranks' weight sums, and each mesh in the endpoint order it has in one process: a
@@ -50,7 +51,7 @@ class _Rank:
 
         return ray.util.get_node_ip_address(), _free_port()
 
-    def run(self, master: tuple[str, int], config_dict: dict, train_pairs: list, val_pairs: list,
+    def run(self, master: tuple[str, int], config_dict: dict, train_pairs: list, indices: list, val_pairs: list,
             initial_state, start: float) -> dict:
         import torch.distributed as dist
 
@@ -59,15 +60,17 @@ class _Rank:
         dist.init_process_group("gloo", init_method=f"tcp://{master[0]}:{master[1]}", rank=self.rank,
                                 world_size=self.world)
         try:
-            return _fit(TrainConfig.from_dict(config_dict), train_pairs, val_pairs, initial_state, self.rank,
-                        self.world, start)
+            return _fit(TrainConfig.from_dict(config_dict), train_pairs, indices, val_pairs, initial_state,
+                        self.rank, self.world, start)
         finally:
             dist.destroy_process_group()
 
 
-def _fit(config, train_pairs: list, val_pairs: list, initial_state, rank: int, world: int, start: float) -> dict:
-    """The training loop of one rank; rank 0 returns the history and the best weights. ``start``: the run's start
-    (``time.time()`` on the driver), turned into this process's ``perf_counter`` clock for the schedule."""
+def _fit(config, train_pairs: list, indices: list, val_pairs: list, initial_state, rank: int, world: int,
+         start: float) -> dict:
+    """The training loop of one rank; rank 0 returns the history and the best weights. ``indices``: the training
+    pairs' indices in the whole training set. ``start``: the run's start (``time.time()`` on the driver), turned
+    into this process's ``perf_counter`` clock for the schedule."""
     import torch
     import torch.distributed as dist
     from torch.nn.parallel import DistributedDataParallel
@@ -77,8 +80,7 @@ def _fit(config, train_pairs: list, val_pairs: list, initial_state, rank: int, w
 
     start = time.perf_counter() - (time.time() - start)
     tr.seed_everything(config.seed)
-    graphs = tr._prepare(train_pairs, config, "training set", seed_base=config.seed * 100_003 + 1, stride=world,
-                         offset=rank)  # this rank's share is train_set[rank::world] (train_distributed)
+    graphs = tr._prepare(train_pairs, config, "training set", seed_base=config.seed * 100_003 + 1, indices=indices)
     val_graphs = tr._prepare(val_pairs, config, "validation set", seed_base=None) if rank == 0 else []
     tr.seed_everything(config.seed)
     model = build_model(config.features, config.model)
@@ -184,9 +186,12 @@ def train_distributed(train_set, val_set, config, workers: int = 2, address: str
         master = ray.get(ranks[0].address.remote())
         state = None if initial is None else copy.deepcopy(initial.network.state_dict())
         t_run, start = time.perf_counter(), time.time()
-        outs = ray.get([a.run.remote(master, config.to_dict(), list(train_set)[r::workers],
+        train_set = list(train_set)
+        shares = [sorted(share.tolist()) for share in
+                  np.array_split(np.random.default_rng(config.seed).permutation(len(train_set)), workers)]
+        outs = ray.get([a.run.remote(master, config.to_dict(), [train_set[i] for i in share], share,
                                      list(val_set) if r == 0 else [], state, start)
-                        for r, a in enumerate(ranks)])
+                        for r, (a, share) in enumerate(zip(ranks, shares))])
     finally:
         if owned:
             ray.shutdown()

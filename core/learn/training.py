@@ -108,11 +108,11 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-def _prepare(pairs, config: TrainConfig, what: str, seed_base: int | None, stride: int = 1,
-             offset: int = 0) -> list[_Graph]:
-    """The pairs' graphs; pair ``i`` of a training set gets the endpoint order of seed ``seed_base + offset +
-    stride * i``: the seed of its index in the whole set when ``pairs`` is a data-parallel rank's share
-    ``whole[offset::stride]``, so that every mesh is seen in the same order as in one process."""
+def _prepare(pairs, config: TrainConfig, what: str, seed_base: int | None,
+             indices: list[int] | None = None) -> list[_Graph]:
+    """The pairs' graphs; pair ``i`` of a training set gets the endpoint order of seed ``seed_base + indices[i]``
+    (default ``i``): a data-parallel rank's share passes the pairs' indices in the whole set, so that every mesh
+    is seen in the same order as in one process."""
     graphs = []
     for i, pair in enumerate(pairs):
         try:
@@ -124,7 +124,7 @@ def _prepare(pairs, config: TrainConfig, what: str, seed_base: int | None, strid
             raise GraphSeamError(f"{mesh.name}: seam labels have shape {seams.shape}, expected ({mesh.n_edges},) "
                                  "(one per canonical edge)")
         seams = seams.astype(bool)
-        seed = None if seed_base is None else seed_base + offset + stride * i
+        seed = None if seed_base is None else seed_base + (i if indices is None else int(indices[i]))
         x, edge_index, dual = prepare_graph(mesh, config.features, config.model, seed=seed,
                                             cache=seed_base is None)
         y = torch.from_numpy(seams[dual.node_edge].astype(np.int64))
