@@ -24,7 +24,7 @@ from pathlib import Path
 from core.errors import GraphSeamError
 
 MB = 1024 * 1024
-THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "IGL_NUM_THREADS")
 DEFAULT_SETTINGS = {"format": "obj", "quality": "final", "threads": 1, "memory_limit_mb": None,
                     "thumbnail_size": 256}
 
@@ -125,12 +125,15 @@ class AssetWorker:
     def __init__(self, model_dir: str | Path, settings: dict | None = None, on_limit=None):
         self.settings = {**DEFAULT_SETTINGS, **(settings or {})}
         threads = max(1, int(self.settings["threads"]))
-        for var in THREAD_VARIABLES:
+        for var in THREAD_VARIABLES:  # for what reads them later: MKL behind PARDISO, libigl at its first loop
             os.environ[var] = str(threads)
         t = time.perf_counter()
         import torch
 
+        from core.learn import blas_threads
+
         torch.set_num_threads(threads)
+        blas_threads.limit(threads)  # numpy's OpenBLAS was loaded with Ray, before the variables above
         from core.learn.checkpoint import load_model
         from core.seams.tuning import params_for
         from core.uv.unwrap import UnwrapOptions

@@ -54,6 +54,17 @@ def current() -> int | None:
     return None if api is None else int(api[0]())
 
 
+def limit(n: int) -> bool:
+    """Set numpy's OpenBLAS to ``n`` threads from now on, for a process that owns fewer cores than the machine (a
+    batch worker of one CPU: numpy was imported, and its thread pool sized, before the process learned that, so
+    ``OPENBLAS_NUM_THREADS`` comes too late). Returns whether it could."""
+    api = _api()
+    if api is None:
+        return False
+    api[1](max(1, int(n)))
+    return True
+
+
 @contextlib.contextmanager
 def blas_threads(n: int | None):
     """Run the block with numpy's OpenBLAS on ``n`` threads (None: as it is)."""

@@ -99,3 +99,19 @@ def test_blas_thread_limit_is_restored():
     assert current() == before
     with blas_threads(None):
         assert current() == before
+
+
+def test_blas_limit_holds_until_changed():
+    """``limit(n)``: a batch worker holds numpy's OpenBLAS to its one CPU for the rest of its life."""
+    from core.learn.blas_threads import current, limit
+
+    before = current()
+    try:
+        if limit(1):
+            assert current() == 1
+        else:  # another BLAS, or none found: nothing to hold
+            assert current() is None
+    finally:
+        if before is not None:
+            limit(before)
+    assert current() == before
