@@ -37,6 +37,7 @@ class PlotView(QtWidgets.QWidget):
     def __init__(self, document, background: str, pick_tolerance: float, parent=None):
         super().__init__(parent)
         PlotView._views.add(self)
+        native_window_environment()
         self.doc = document
         layout = QtWidgets.QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
@@ -86,6 +87,14 @@ class PlotView(QtWidgets.QWidget):
         if samples is not None:
             self.plotter.ren_win.SetMultiSamples(samples)
             self.request_render()
+
+
+def native_window_environment(environ=os.environ) -> None:
+    """An empty ``VTK_DEFAULT_OPENGL_WINDOW`` (e.g. ``export VTK_DEFAULT_OPENGL_WINDOW=${VAR:-}`` in a script) makes
+    VTK's render window factory crash the process (a segmentation fault) when a native view is made: it is dropped,
+    so VTK picks its default. A named backend is left as the user chose it."""
+    if environ.get("VTK_DEFAULT_OPENGL_WINDOW") == "":
+        del environ["VTK_DEFAULT_OPENGL_WINDOW"]
 
 
 SOFTWARE_GL = ("llvmpipe", "softpipe", "swrast", "software rasterizer", "gdi generic")

@@ -116,7 +116,7 @@ def error_line(exc: BaseException, path: str) -> str:
 
 
 class AssetWorker:
-    """What one worker process holds: the model (``core.learn.checkpoint.load_model``) with its tuned
+    """What one worker process holds: the model (``core.learn.infer.load_inference_model``) with its tuned
     post-processing settings (``core.seams.tuning.params_for``), the unwrap options and the memory watchdog.
 
     ``settings``: ``format`` (``obj``/``glb``), ``quality`` (``final``/``preview``), ``threads`` (torch and
@@ -128,17 +128,21 @@ class AssetWorker:
         for var in THREAD_VARIABLES:  # for what reads them later: MKL behind PARDISO, libigl at its first loop
             os.environ[var] = str(threads)
         t = time.perf_counter()
-        import torch
-
         from core.learn import blas_threads
-
-        torch.set_num_threads(threads)
-        blas_threads.limit(threads)  # numpy's OpenBLAS was loaded with Ray, before the variables above
-        from core.learn.checkpoint import load_model
+        from core.learn.infer import is_numpy_model, load_inference_model
         from core.seams.tuning import params_for
+        from core.uv import sparse_solve
         from core.uv.unwrap import UnwrapOptions
 
-        self.model = load_model(model_dir)
+        sparse_solve.limit_threads(threads)  # PARDISO otherwise factors on every core (sparse_solve.PARDISO_THREADS)
+        # the numpy network for the shipped architectures: no torch in the worker, and no OpenMP pool of its own
+        # (torch's scatter_add sorts on a second OpenMP thread whatever set_num_threads says)
+        self.model = load_inference_model(model_dir)
+        if not is_numpy_model(self.model):
+            import torch
+
+            torch.set_num_threads(threads)
+        blas_threads.limit(threads)  # numpy's OpenBLAS was loaded with Ray, before the variables above
         self.params = params_for(self.model)
         self.options = UnwrapOptions(quality=self.settings["quality"])
         self.startup_s = time.perf_counter() - t

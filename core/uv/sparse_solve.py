@@ -26,7 +26,14 @@ from scipy.sparse.linalg import splu
 PARDISO_THREADS = max(1, min(8, os.cpu_count() or 1))
 """Threads for every PARDISO call, set per call: a process whose OpenMP runtime another library configured
 (torch sets its thread count) would otherwise factor with another count, and the last bits of the result, then
-SLIM's line-search decisions, would depend on which process ran it."""
+SLIM's line-search decisions, would depend on which process ran it. A process that owns fewer cores (a batch
+worker of one CPU) lowers it with :func:`limit_threads`."""
+
+
+def limit_threads(n: int) -> None:
+    """PARDISO calls of this process use ``n`` threads from now on (at most the machine's default)."""
+    global PARDISO_THREADS
+    PARDISO_THREADS = max(1, min(PARDISO_THREADS, int(n)))
 
 PARDISO_MIN_UNKNOWNS = 40_000
 """``auto`` uses PARDISO from this many unknowns on (below it SuperLU is as fast or faster)."""

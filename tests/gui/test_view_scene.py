@@ -8,6 +8,7 @@ import numpy as np
 from PySide6 import QtCore, QtGui
 
 from graphseam_gui.app import choose_platform
+from graphseam_gui.plot_view import native_window_environment
 
 from .conftest import small_labelled_mesh
 
@@ -88,3 +89,14 @@ def test_wayland_runs_through_xwayland_unless_a_platform_is_chosen():
     for env in ({"DISPLAY": ":0"}, {"WAYLAND_DISPLAY": "wayland-0"}):  # X11 alone; Wayland without XWayland
         choose_platform(env)
         assert "QT_QPA_PLATFORM" not in env
+
+
+def test_an_empty_vtk_window_backend_is_dropped():
+    """``VTK_DEFAULT_OPENGL_WINDOW=""`` crashed the process when a view was made (scripts/test.sh exports it so, so
+    the suite runs with it); a named backend stays."""
+    env = {"VTK_DEFAULT_OPENGL_WINDOW": ""}
+    native_window_environment(env)
+    assert "VTK_DEFAULT_OPENGL_WINDOW" not in env
+    env = {"VTK_DEFAULT_OPENGL_WINDOW": "vtkEGLRenderWindow"}
+    native_window_environment(env)
+    assert env["VTK_DEFAULT_OPENGL_WINDOW"] == "vtkEGLRenderWindow"

@@ -3,6 +3,7 @@ refusal of bad arguments (exit 2, one line naming the file, before Ray starts)."
 
 from __future__ import annotations
 
+import os
 import socket
 import struct
 import zlib
@@ -120,3 +121,27 @@ def test_bad_arguments_are_one_line_and_exit_2(tmp_path, model_dir):
         assert message in proc.stderr and "Traceback" not in proc.stderr
         assert len(proc.stderr.strip().splitlines()) == 1
     assert partial_files(tmp_path) == []
+
+
+def test_a_worker_holds_its_solvers_to_its_threads(monkeypatch, tmp_path):
+    """A batch worker of one CPU: PARDISO (which otherwise factors on every core), numpy's OpenBLAS and the
+    environment for libraries loaded later all get its one thread; the shipped model predicts without torch."""
+    from core.batch.worker import THREAD_VARIABLES, AssetWorker
+    from core.learn import blas_threads
+    from core.learn.infer import is_numpy_model
+    from core.resources import bundled_model_dir
+    from core.uv import sparse_solve
+
+    monkeypatch.setattr(sparse_solve, "PARDISO_THREADS", 2)
+    for var in THREAD_VARIABLES:
+        monkeypatch.setenv(var, "2")  # restored after the test, whatever the worker sets
+    before = blas_threads.current()
+    try:
+        worker = AssetWorker(bundled_model_dir(), {"threads": 1})
+        assert sparse_solve.PARDISO_THREADS == 1
+        assert all(os.environ[var] == "1" for var in THREAD_VARIABLES)
+        assert blas_threads.current() in (None, 1)
+        assert is_numpy_model(worker.model)
+    finally:
+        if before is not None:
+            blas_threads.limit(before)
