@@ -57,9 +57,10 @@ def test_a_newer_job_on_the_same_channel_supersedes_the_older(worker):
     queued = collect(worker.submit(jobs.echo, "queued", channel="update"))
     newest = collect(worker.submit(jobs.echo, "newest", channel="update"))
     assert worker.wait(60000)
-    # the running one stops at its next emit, the queued one never runs; all three finish
+    # the running one stops at its next emit, the queued one never completes (it may start and emit once when
+    # the child takes it before the newest job's message has arrived: it then stops at that emit); all three finish
     assert ("done", "old") not in old["messages"] and len(old["messages"]) < 50
-    assert queued["messages"] == []
+    assert queued["messages"] in ([], [("step", (0, "queued"))])
     assert newest["messages"][-1] == ("done", "newest")
     assert old["finished"] == queued["finished"] == newest["finished"] == 1
     assert not (old["failed"] or queued["failed"] or newest["failed"])
