@@ -80,7 +80,8 @@ def _fit(config, train_pairs: list, indices: list, val_pairs: list, initial_stat
 
     start = time.perf_counter() - (time.time() - start)
     tr.seed_everything(config.seed)
-    graphs = tr._prepare(train_pairs, config, "training set", seed_base=config.seed * 100_003 + 1, indices=indices)
+    graphs = tr._prepare(train_pairs, config, "training set", seed_base=tr.order_seed_base(config),
+                         indices=indices)
     val_graphs = tr._prepare(val_pairs, config, "validation set", seed_base=None) if rank == 0 else []
     tr.seed_everything(config.seed)
     model = build_model(config.features, config.model)
@@ -92,6 +93,7 @@ def _fit(config, train_pairs: list, indices: list, val_pairs: list, initial_stat
     optimizer = torch.optim.Adam(ddp.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     weight = torch.tensor([1.0, config.seam_weight], dtype=torch.float32)
     rng = np.random.default_rng(config.seed + rank)
+
     def mean_weight(weight_sum: float) -> float:
         """The mean over the ranks of this step's weight sums: with DDP's averaging of the gradients, each mesh
         counts by its weight as in one process's joined batch (not each rank's batch equally)."""

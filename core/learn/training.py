@@ -108,6 +108,12 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
+def order_seed_base(config: TrainConfig) -> int:
+    """The endpoint-order seed of training mesh 0 (mesh ``i`` gets this plus ``i``): one process and every
+    data-parallel rank (``core.learn.distributed``) draw each mesh's order from it, so they see the same graphs."""
+    return config.seed * 100_003 + 1
+
+
 def _prepare(pairs, config: TrainConfig, what: str, seed_base: int | None,
              indices: list[int] | None = None) -> list[_Graph]:
     """The pairs' graphs; pair ``i`` of a training set gets the endpoint order of seed ``seed_base + indices[i]``
@@ -212,7 +218,7 @@ def train(train_set, val_set, config: TrainConfig = TrainConfig(), progress: Pro
         check_initial(initial, config)
     seed_everything(config.seed)
     where = resolve_device(device)
-    train_graphs = _to(_prepare(train_set, config, "training set", seed_base=config.seed * 100_003 + 1), where)
+    train_graphs = _to(_prepare(train_set, config, "training set", seed_base=order_seed_base(config)), where)
     val_graphs = _to(_prepare(val_set, config, "validation set", seed_base=None), where)
     if not any(bool(g.seams.any()) for g in train_graphs):
         raise GraphSeamError("the training meshes have no seam edges at all; nothing to learn")
