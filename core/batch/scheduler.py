@@ -139,8 +139,16 @@ class Scheduler:
         limit = self.options.timeout_s
         return limit is not None and time.perf_counter() - slot.dispatched > limit
 
+    def _ran_too_long(self, result: dict) -> bool:
+        """Whether a task that did return ran past the timeout by its worker's own clock."""
+        limit = self.options.timeout_s
+        return limit is not None and result.get("seconds", {}).get("task", 0.0) > limit
+
     def _timeout_message(self, slot: _Slot) -> str:
-        return f"{slot.job['input']}: timed out after {self.options.timeout_s:g} s"
+        return self._timeout_message_for(slot.job)
+
+    def _timeout_message_for(self, job: dict) -> str:
+        return f"{job['input']}: timed out after {self.options.timeout_s:g} s"
 
     def _finished(self, slot: _Slot, queue: deque, counts: dict) -> int:
         try:
@@ -150,6 +158,9 @@ class Scheduler:
             return self._give_up_on(slot, queue, counts, self._death_message(slot, exc))
         job, wall = slot.job, time.perf_counter() - slot.dispatched
         slot.job, slot.ref = None, None
+        if self._ran_too_long(result):  # it finished before the driver looked: still past the limit
+            counts["timed_out"] += 1
+            return self._retry_or_fail(job, self._timeout_message_for(job), None, wall, queue, counts)
         if result["status"] == "done":
             outputs = self._write_files(job["name"], result)
             self.manifest.record_done(job["name"], result, outputs, time.perf_counter() - slot.dispatched)

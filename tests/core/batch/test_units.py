@@ -145,3 +145,43 @@ def test_a_worker_holds_its_solvers_to_its_threads(monkeypatch, tmp_path):
     finally:
         if before is not None:
             blas_threads.limit(before)
+
+
+def test_a_result_that_ran_past_the_timeout_counts_as_timed_out(tmp_path):
+    """A task that returns before the driver's next look (a fast worker, a tiny limit) is still past the limit by
+    its own clock: failed with the timeout's message, never done, and no map written."""
+    from collections import deque
+    from types import SimpleNamespace
+
+    from core.batch.manifest import Asset
+    from core.batch.runner import BatchOptions
+    from core.batch.scheduler import Scheduler, _Slot
+
+    class FakeRay:
+        exceptions = SimpleNamespace(RayError=RuntimeError)
+
+        @staticmethod
+        def get(ref):
+            return ref
+
+    recorded = {}
+    manifest = SimpleNamespace(record_done=lambda *a: recorded.setdefault("done", a),
+                               record_failed=lambda *a: recorded.setdefault("failed", a))
+    scheduler = object.__new__(Scheduler)
+    scheduler.ray, scheduler.manifest = FakeRay(), manifest
+    scheduler.layout = Layout(tmp_path / "out", "obj")
+    scheduler.options = BatchOptions(model=tmp_path, out=tmp_path / "out", timeout_s=0.5, retries=0)
+    asset = Asset(name="cube", input=str(tmp_path / "cube.obj"), input_hash="h")
+    for task_s, status in [(0.7, "failed"), (0.2, "done")]:
+        recorded.clear()
+        result = {"status": "done", "error": None, "seconds": {"task": task_s},
+                  "files": {"map": b"o\n", "thumbnail": b""}, "report": {}}
+        slot = _Slot(actor=None, job={"name": "cube", "input": asset.input, "attempt": 1, "asset": asset},
+                     ref=result)
+        counts = {"done": 0, "failed": 0, "retried": 0, "timed_out": 0, "workers_lost": 0}
+        assert scheduler._finished(slot, deque(), counts) == 1
+        assert list(recorded) == [status] and counts[status] == 1
+        assert counts["timed_out"] == (status == "failed")
+        if status == "failed":
+            assert "cube.obj: timed out after 0.5 s" in recorded["failed"][1]
+            assert not (tmp_path / "out" / "maps" / "cube.obj").exists()
