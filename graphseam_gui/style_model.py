@@ -33,6 +33,8 @@ class StyleSetModel(QtCore.QObject):
         self.doc = document
         self.style_set: StyleSet | None = None
         self.train_config_overrides: dict = {}
+        self.from_scratch = False
+        """Retrain the fast network from random weights instead of fine-tuning the active model."""
         self._runner = ProcessWorker(self, name="graphseam-train", niceness=10)
         self._job = None
         self._closing = False
@@ -111,7 +113,9 @@ class StyleSetModel(QtCore.QObject):
         return self._job is not None
 
     def retrain(self) -> bool:
-        """Train a new model on every entry (the last one held out for validation when there are three or more)."""
+        """Train a new model on every entry (the last one held out for validation when there are three or more):
+        the active model fine-tuned (``core.learn.recipes.few_shot``), or with :attr:`from_scratch` or no active
+        model folder the fast network from scratch."""
         if self.style_set is None or self.training:
             return False
         if not self.style_set.names():
@@ -119,14 +123,16 @@ class StyleSetModel(QtCore.QObject):
                                 "add the current mesh first")
             return False
         try:
-            config = pipeline.retrain_config(**self.train_config_overrides)
-        except GraphSeamError as exc:
+            pipeline.retrain_config(**self.train_config_overrides)  # bad overrides: said now, not in the trainer
+        except (GraphSeamError, TypeError) as exc:
             self.doc.error.emit(str(exc))
             return False
         model_dir = self.style_set.new_model_dir()
+        init_dir = None if self.from_scratch or self.doc.model_dir is None else str(self.doc.model_dir)
         self.last_progress = None
-        job = self._job = self._runner.submit(pipeline.retrain_job, str(self.style_set.root), config, CANCEL,
-                                              str(model_dir), channel="train")
+        job = self._job = self._runner.submit(pipeline.retrain_job, str(self.style_set.root),
+                                              dict(self.train_config_overrides), CANCEL, str(model_dir), init_dir,
+                                              channel="train")
         job.signals.message.connect(self._on_message)
         job.signals.failed.connect(lambda msg: self._finish(f"failed: {msg}"))
         job.signals.cancelled.connect(lambda: self._finish("cancelled"))

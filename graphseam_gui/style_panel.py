@@ -37,6 +37,12 @@ class StylePanel(QtWidgets.QWidget):
         row2.addWidget(self.retrain_button)
         row2.addWidget(self.cancel_button)
         layout.addLayout(row2)
+        self.scratch_box = QtWidgets.QCheckBox("from scratch")
+        self.scratch_box.setObjectName("retrain_from_scratch")
+        self.scratch_box.setToolTip("Retrain trains the small fast network from random weights instead of "
+                                    "fine-tuning the active model (the default)")
+        self.scratch_box.toggled.connect(lambda on: setattr(self.sm, "from_scratch", bool(on)))
+        layout.addWidget(self.scratch_box)
         self.progress = QtWidgets.QProgressBar()
         self.progress.setTextVisible(True)
         self.progress.setFormat("idle")

@@ -298,12 +298,13 @@ def run_scenario(app, window, overrides: dict | None = None, spacing_ms: int = 2
 # --- the benchmark -------------------------------------------------------------------------------------------------
 
 def retrain_text(overrides: dict) -> str:
-    from graphseam_gui import pipeline
+    from core.learn import recipes
 
-    c = pipeline.retrain_config(**overrides)
-    return (f"the one-click retrain (`core.learn.recipes.retrain()`{', with ' + str(overrides) if overrides else ''}: "
-            f"{c.model.arch} {c.model.layers} x {c.model.hidden}, at most {c.max_epochs} epochs, patience "
-            f"{c.patience}, {f'{c.max_seconds:.0f} s' if c.max_seconds else 'no time limit'})")
+    c = recipes.few_shot()
+    extra = f", with {overrides}" if overrides else ""
+    return (f"the one-click retrain (`core.learn.retrain`{extra}: the active model fine-tuned with the few-shot "
+            f"recipe, lr {c.lr:g}, {f'{c.max_seconds:.0f} s' if c.max_seconds else 'no time limit'}; with a "
+            f"validation entry also the fast network from scratch, the better by validation F1 kept)")
 
 
 def over_target(result: dict, bound_s: float = STALL_TARGET_S) -> list[Step]:

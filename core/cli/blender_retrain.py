@@ -1,8 +1,9 @@
 """``graphseam blender retrain``: the app's one-click retrain on a style set, for the Blender add-on.
 
-The same run as the app's Style set > Retrain (``graphseam_gui.pipeline.retrain_job``): the
-``core.learn.recipes.retrain()`` settings, every entry of the style set (the last one held out for validation when
-there are three or more), the model saved in the style set's ``models/`` and made its active model. Progress goes to
+The same run as the app's Style set > Retrain (``graphseam_gui.pipeline.retrain_job``): the style set's active
+model (else the bundled one) fine-tuned with ``core.learn.recipes.retrain_for``, on every entry of the style set
+(the last one held out for validation when there are three or more), the model saved in the style set's
+``models/`` and made its active model. Progress goes to
 stdout as JSON lines; SIGTERM or Ctrl-C cancels it, and then nothing is saved.
 """
 
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import os
 import signal
-from dataclasses import replace
+from pathlib import Path
 
 from core.cli.blender_exchange import result_document
 
@@ -26,7 +27,13 @@ def retrain(style_root: str, max_epochs: int | None, max_seconds: float | None, 
     if not names:
         raise StyleSetError(f"{style.root}: the style set has no labelled meshes to train on; add a mesh first")
     changes = {k: v for k, v in (("max_epochs", max_epochs), ("max_seconds", max_seconds)) if v is not None}
-    config = replace(recipes.retrain(), **changes)
+    from core.learn.checkpoint import load_model
+    from core.resources import bundled_model_dir
+
+    active = style.active_model
+    init_dir = active.path if active is not None else bundled_model_dir()
+    initial = load_model(init_dir)
+    recipes.retrain_for(initial, **changes)  # bad bounds are said before any mesh is loaded
     pairs = []
     for i, name in enumerate(names):
         report(progress, "load", i, len(names), name)
@@ -35,7 +42,7 @@ def retrain(style_root: str, max_epochs: int | None, max_seconds: float | None, 
     cancel = CancelToken()
     previous = {s: signal.signal(s, lambda *_: cancel.cancel()) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
-        result = _train(train_set, val_set, config, progress, cancel)
+        result = _train(train_set, val_set, initial, progress, cancel, changes)
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
@@ -45,7 +52,8 @@ def retrain(style_root: str, max_epochs: int | None, max_seconds: float | None, 
 
     model_dir = style.new_model_dir()
     save_model(model_dir, result.model, {"style_set_meshes": [m.name for m, _ in train_set + val_set],
-                                         "stop_reason": result.stop_reason, "train_seconds": result.seconds})
+                                         "stop_reason": result.stop_reason, "train_seconds": result.seconds,
+                                         "retrained_from": Path(init_dir).name})
     style.set_active_model(model_dir.name)
     best = result.history[result.best_epoch] if result.best_epoch >= 0 else {}
     return 0, result_document("retrain", None, outcome="done", model=str(model_dir), model_name=model_dir.name,
@@ -54,11 +62,11 @@ def retrain(style_root: str, max_epochs: int | None, max_seconds: float | None, 
                               seconds=round(result.seconds, 3), best=best)
 
 
-def _train(train_set, val_set, config, progress, cancel):
-    """``core.learn.training.train`` leaving one core to Blender, as the app leaves one to its window."""
+def _train(train_set, val_set, initial, progress, cancel, changes):
+    """``core.learn.retrain.retrain`` leaving one core to Blender, as the app leaves one to its window."""
     import torch
 
-    from core.learn import training
+    from core.learn.retrain import retrain
 
     torch.set_num_threads(max(1, min(torch.get_num_threads(), (os.cpu_count() or 2) - 1)))
-    return training.train(train_set, val_set, config, progress=progress, cancel=cancel)
+    return retrain(train_set, val_set, initial, progress=progress, cancel=cancel, **changes)

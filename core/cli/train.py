@@ -21,8 +21,8 @@ def register(sub) -> None:
     p.add_argument("--val", nargs="+", help="validation meshes (default: hold out the last 20%% of DATA)")
     p.add_argument("--recipe", choices=tuple(recipes.RECIPES), help=recipe_help())
     p.add_argument("--arch", choices=ARCHITECTURES, default=None,
-                   help="network (default: fast, the benchmarked quick-retrain recipe; with --recipe or --config: "
-                        "that recipe with this network)")
+                   help="network of a --from-scratch run (default: fast, the benchmarked quick-retrain recipe; with "
+                        "--recipe or --config: that recipe with this network)")
     p.add_argument("--config", help="TrainConfig JSON file (the flags below override it)")
     p.add_argument("--epochs", type=int, help="maximum epochs")
     p.add_argument("--patience", type=int, help="early-stopping patience in epochs (default 50)")
@@ -37,12 +37,16 @@ def register(sub) -> None:
     p.add_argument("--layers", type=int, help="graph convolution layers")
     p.add_argument("--batch", type=int, help="meshes per optimizer step")
     p.add_argument("--max-seconds", type=float,
-                   help="stop after the epoch that crosses this wall time (default: the recipe's; fast: "
-                        f"{recipes.fast().max_seconds:g} s)")
+                   help="stop after the epoch that crosses this wall time (default: the recipe's; fine-tuning: "
+                        f"{recipes.few_shot().max_seconds:g} s; fast: {recipes.fast().max_seconds:g} s)")
     p.add_argument("--seed", type=int, help="random seed (default 0)")
     p.add_argument("--group", help="OBJ group to take from every file (e.g. body)")
     p.add_argument("--init", help="model folder whose weights training starts from (fine-tuning): its features and "
-                                  "network are kept, so --arch, --hidden, --layers and --dual cannot be given")
+                                  "network are kept, so --arch, --hidden, --layers and --dual cannot be given "
+                                  "(default: the bundled model, unless --from-scratch)")
+    p.add_argument("--from-scratch", action="store_true",
+                   help="train a new network from random weights (the --arch, --recipe or --config one; default "
+                        "--arch fast) instead of fine-tuning the bundled model")
     p.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto",
                    help="where to train: auto (default: the GPU when torch sees one, else the CPU), cpu or cuda")
     p.add_argument("--workers", type=int,
@@ -57,7 +61,8 @@ def register(sub) -> None:
 RECIPE_HELP = {"paper": "the paper's 3 x 64 setting for --arch", "fast": "the quick-retrain default",
                "tuned": "the long-run GraphSAGE-mean 3 x 64", "tuned-deep": "tuned with 6 layers",
                "tuned-deep-ft": "continue a 6-layer --init model", "tuned-deep-ft-w1": "tuned-deep-ft, seam weight 1",
-               "bundled": "the bundled model's last stage (tuned-deep-ft-w1)",
+               "bundled": "the bundled model's last stage (tuned-deep-ft-mix)",
+               "tuned-deep-ft-mix": "the bundled model's third stage", "few-shot": "the fine-tuning default",
                "demo": "the demo-family model's 6 x 32", "retrain": "the app's one-click retrain"}
 
 
@@ -69,9 +74,9 @@ def recipe_help() -> str:
     return f"named training recipe (core.learn.recipes): {names}; default: the defaults of --arch"
 
 
-def build_config(args) -> TrainConfig:
-    """The TrainConfig a command line asks for: ``--config``, else ``--recipe``, else the architecture's defaults
-    (``core.learn.recipes.for_arch``), then the flags."""
+def build_config(args, default: TrainConfig | None = None) -> TrainConfig:
+    """The TrainConfig a command line asks for: ``--config``, else ``--recipe``, else ``default`` (None: the
+    architecture's defaults, ``core.learn.recipes.for_arch``), then the flags."""
     if args.config and args.recipe:
         raise GraphSeamError("give --recipe or --config, not both")
     if args.config:
@@ -88,7 +93,7 @@ def build_config(args) -> TrainConfig:
     elif args.recipe:
         config = recipes.recipe(args.recipe, args.arch)
     else:
-        config = recipes.for_arch(args.arch or "fast")
+        config = default if default is not None else recipes.for_arch(args.arch or "fast")
     model_changes = {k: v for k, v in (("dual", args.dual), ("hidden", args.hidden), ("layers", args.layers))
                      if v is not None}
     changes = {k: v for k, v in (("max_epochs", args.epochs), ("patience", args.patience), ("lr", args.lr),
@@ -101,36 +106,63 @@ def build_config(args) -> TrainConfig:
     return replace(config, **changes) if changes else config
 
 
-def fine_tune_config(args, config: TrainConfig, initial) -> TrainConfig:
-    """``config`` with the features and network of ``initial`` (``--init``). Flags that would change the network
-    are an error, and so is a ``--config`` whose features or network differ (checked before any mesh is loaded)."""
+NETWORK_FLAGS = ("--arch", "--hidden", "--layers", "--dual")
+
+
+def network_flags(args) -> list[str]:
+    """The flags given that name a network (which fine-tuning keeps)."""
+    return [flag for flag in NETWORK_FLAGS if getattr(args, flag[2:]) is not None]
+
+
+def fine_tune_config(args, initial, init: str) -> TrainConfig:
+    """The TrainConfig of fine-tuning ``initial`` (the folder ``init``): :func:`core.learn.recipes.few_shot_for`
+    (or ``--recipe`` / ``--config``) with the flags, keeping ``initial``'s features and network. Flags that would
+    change the network are an error, and so is a ``--config`` whose features or network differ (checked before any
+    mesh is loaded)."""
     from core.learn.training import check_initial
 
-    given = [flag for flag, v in (("--arch", args.arch), ("--hidden", args.hidden),
-                                  ("--layers", args.layers), ("--dual", args.dual)) if v is not None]
+    given = network_flags(args)
     if given:
-        raise GraphSeamError(f"--init {args.init}: fine-tuning keeps that model's network; drop {', '.join(given)}")
-    if not args.config and not args.recipe:
-        return replace(config, features=initial.features, model=initial.config)
+        raise GraphSeamError(f"--init {init}: fine-tuning keeps that model's network; drop {', '.join(given)}")
+    config = build_config(args, recipes.few_shot_for(initial))
     if args.recipe:
         config = replace(config, features=initial.features, model=initial.config)
     try:
         check_initial(initial, config)
     except GraphSeamError as exc:
-        raise GraphSeamError(f"--init {args.init}: {exc}") from None
+        raise GraphSeamError(f"--init {init}: {exc}") from None
     return config
+
+
+def starting_point(args) -> tuple[TrainConfig, object, str | None]:
+    """``(config, initial model or None, its folder)``: ``--init MODEL``, else ``--from-scratch`` (no model), else
+    the bundled model. A network flag without ``--from-scratch`` or ``--init`` is refused: it cannot be
+    fine-tuned into the bundled model's network."""
+    from core.learn.checkpoint import load_model
+
+    if args.from_scratch:
+        if args.init:
+            raise GraphSeamError("give --init or --from-scratch, not both")
+        return build_config(args), None, None
+    if not args.init and (args.config or network_flags(args)):
+        named = (["--config"] if args.config else []) + network_flags(args)
+        raise GraphSeamError(f"{', '.join(named)} names a new network, but training fine-tunes the bundled model by "
+                             f"default: add --from-scratch to train that network from random weights")
+    if args.init:
+        init = args.init
+    else:
+        from core.resources import bundled_model_dir
+
+        init = str(bundled_model_dir())
+    initial = load_model(init)
+    return fine_tune_config(args, initial, init), initial, init
 
 
 def run(args) -> int:
     distributed = args.workers is not None or args.address is not None
     if distributed and args.device == "cuda":
         raise GraphSeamError("--workers trains on CPU workers: drop --device cuda")
-    config = build_config(args)
-    initial = None
-    if args.init:
-        from core.learn.checkpoint import load_model
-        initial = load_model(args.init)
-        config = fine_tune_config(args, config, initial)
+    config, initial, init = starting_point(args)
     with ProgressBar(enabled=False if args.quiet else None) as bar:
         data = load_labelled(args.data, args.group, "training", progress=bar)
         if args.val:
@@ -161,7 +193,8 @@ def run(args) -> int:
     best = result.history[result.best_epoch] if result.best_epoch >= 0 else {}
     summary = ", ".join(f"{k} {best[k]:.4f}" for k in ("loss", "val_loss", "val_tpr", "val_fpr", "val_f1")
                         if k in best)
-    print(f"trained {args.recipe or config.model.arch}{f' from {args.init}' if initial is not None else ''} on {len(train_set)} "
+    start = f" from {init}" if initial is not None else ""
+    print(f"trained {args.recipe or config.model.arch}{start} on {len(train_set)} "
           f"mesh(es) in {result.seconds:.1f} s: "
           f"{len(result.history)} epoch(s), stopped by {result.stop_reason}; best epoch {result.best_epoch}"
           f"{': ' + summary if summary else ''}; saved to {args.out}")

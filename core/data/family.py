@@ -272,6 +272,12 @@ class BodyFamily:
             weights[rel] = weights.get(rel, 0.0) + w
         return {"sliders": sliders, "local": local}, weights
 
+    def weights_of(self, params: dict) -> dict[str, float]:
+        """The target weights of a body from its ``metadata["family"]`` (``seed``, ``index``, ``attempt``): the
+        same body's targets in another family of the same targets folder and sampling (e.g. the whole base with
+        its helpers, which garments and some proxies are fitted to: ``core.data.proxy``)."""
+        return self.draw(int(params["seed"]), int(params["index"]) + 1_000_003 * int(params["attempt"]))[1]
+
     def body(self, seed: int, index: int, max_tries: int = 20) -> Mesh:
         """Body ``index`` of the family seeded ``seed``; redrawn (same stream) until its height is in range."""
         lo, hi = self.sampling.height_range

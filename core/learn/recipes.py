@@ -82,15 +82,24 @@ def tuned_deep_ft_w1() -> TrainConfig:
     return tuned_deep_ft(seam_weight=1.0)
 
 
-BUNDLED_STAGES = (("tuned-deep", 4800.0), ("tuned-deep-ft-w1", 5000.0))
-"""How ``scripts/train_default_model.py`` trains the bundled model on MH10000: each ``(recipe, seconds)`` stage
-continues from the one before (the first from scratch), each bounded by its wall-clock budget."""
+def tuned_deep_ft_mix() -> TrainConfig:
+    """``tuned-deep-ft-w1`` continued at half its peak rate (lr 1e-3): the bundled model's third stage, on MH10000
+    plus MHMIX (``core.data.mh_mixed``: the MakeHuman proxies and the full-resolution body), which teaches the
+    style at 3,000-27,000 faces without undoing what the 10,000-face stages learned."""
+    return replace(tuned_deep_ft_w1(), lr=1e-3)
+
+
+BUNDLED_STAGES = (("tuned-deep", 4800.0, "mh10000"), ("tuned-deep-ft-w1", 5000.0, "mh10000"),
+                  ("tuned-deep-ft-mix", 3600.0, "mh10000+mhmix"))
+"""How ``scripts/train_default_model.py`` trains the bundled model: each ``(recipe, seconds, data)`` stage continues
+from the one before (the first from scratch), each bounded by its wall-clock budget, on MH10000 alone or with
+MHMIX (``core.data.mh_mixed``) added to its training and validation meshes."""
 
 
 def bundled() -> TrainConfig:
-    """The bundled model's last stage (:data:`BUNDLED_STAGES`): ``tuned-deep-ft-w1``; fine-tuning from the bundled
+    """The bundled model's last stage (:data:`BUNDLED_STAGES`): ``tuned-deep-ft-mix``; fine-tuning from the bundled
     model with it continues the bundled model's own training."""
-    return tuned_deep_ft_w1()
+    return tuned_deep_ft_mix()
 
 
 def demo() -> TrainConfig:
@@ -101,6 +110,31 @@ def demo() -> TrainConfig:
 
 RETRAIN_BOUNDS = {"max_epochs": 60, "patience": 15, "max_seconds": 120.0}
 """What bounds the one-click retrain so that it takes about two minutes."""
+
+
+FEW_SHOT_LR = 3e-3
+"""The fine-tuning learning rate of :func:`few_shot` (``bench/results/few_shot_select.md``)."""
+
+
+def few_shot() -> TrainConfig:
+    """Fine-tuning a trained model on a few labelled meshes of a new style (the default of ``graphseam train`` and
+    of the one-click retrain): the bundled model's network and features, a half cosine from lr
+    :data:`FEW_SHOT_LR`, seam weight 1, the kept epoch chosen by validation F1 (by the training loss without
+    validation meshes), one mesh per step, a 60 s wall-clock budget (``bench/bench_few_shot.py``)."""
+    return replace(tuned_deep_ft_w1(), lr=FEW_SHOT_LR, max_seconds=60.0, max_epochs=1000, patience=1000)
+
+
+def few_shot_for(initial, **changes) -> TrainConfig:
+    """:func:`few_shot` with the features and network of the model ``initial`` (which it fine-tunes), and
+    ``changes`` on top."""
+    return replace(few_shot(), features=initial.features, model=initial.config, **changes)
+
+
+def retrain_for(initial=None, **changes) -> TrainConfig:
+    """The one-click retrain's settings (the app's and the Blender add-on's): fine-tuning the active model
+    ``initial`` with :func:`few_shot_for`, or with no model :func:`retrain` from scratch; ``changes`` on top."""
+    config = few_shot_for(initial) if initial is not None else retrain()
+    return replace(config, **changes) if changes else config
 
 
 def retrain() -> TrainConfig:
@@ -132,8 +166,9 @@ class Recipe:
 RECIPES: dict[str, Recipe] = {r.name: r for r in (
     Recipe("paper", paper, takes_arch=True), Recipe("fast", fast), Recipe("tuned", tuned),
     Recipe("tuned-deep", tuned_deep), Recipe("tuned-deep-ft", tuned_deep_ft),
-    Recipe("tuned-deep-ft-w1", tuned_deep_ft_w1), Recipe("bundled", bundled), Recipe("demo", demo),
-    Recipe("retrain", retrain))}
+    Recipe("tuned-deep-ft-w1", tuned_deep_ft_w1),
+    Recipe("tuned-deep-ft-mix", tuned_deep_ft_mix), Recipe("bundled", bundled), Recipe("demo", demo),
+    Recipe("retrain", retrain), Recipe("few-shot", few_shot))}
 
 
 def recipe(name: str, arch: str | None = None) -> TrainConfig:

@@ -306,6 +306,11 @@ def _train_epoch(network, optimizer: torch.optim.Optimizer, graphs: list[_Graph]
     return loss_sum, weight_sum, False
 
 
+POSTPROCESS_KEY = "postprocess"
+"""``core.seams.tuning.METADATA_KEY``: the post-processing settings a model carries, which a fine-tuned model
+inherits from the model it started from."""
+
+
 def _record_run(model: SeamModel, result: TrainResult, config: TrainConfig, train_set, val_set,
                 initial: SeamModel | None) -> None:
     """Write how the model was trained into ``model.metadata`` (saved with it), with the provenance of the model
@@ -323,6 +328,8 @@ def _record_run(model: SeamModel, result: TrainResult, config: TrainConfig, trai
         model.metadata["fine_tuned_from"] = {k: initial.metadata.get(k) for k in
                                              ("train_config", "best_epoch", "epochs_run", "train_meshes", "best",
                                               "fine_tuned_from") if k in initial.metadata}
+        if POSTPROCESS_KEY in initial.metadata:  # the same network: its tuned post-processing is where to start
+            model.metadata[POSTPROCESS_KEY] = {**copy.deepcopy(initial.metadata[POSTPROCESS_KEY]), "inherited": True}
 
 
 def predicted_seams(mesh, model: SeamModel, threshold: float = 0.5) -> np.ndarray:

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 from PySide6 import QtWidgets
@@ -36,7 +38,7 @@ def test_style_set_save_and_reload_gives_the_same_labels(small_window):
     assert w.style_panel.entries.count() == 0
 
 
-def test_retrain_reports_progress_and_activates_the_new_model(qtbot, small_window):
+def test_retrain_reports_progress_and_activates_the_new_model(qtbot, small_window, tiny_model_dir):
     w = small_window
     doc, style = w.doc, w.style
     style.add_current("sphere")
@@ -53,6 +55,9 @@ def test_retrain_reports_progress_and_activates_the_new_model(qtbot, small_windo
     assert w.style_panel.progress.format() == "trained: new model active"
     models = style.models()
     assert len(models) == 1 and doc.model_dir == models[0].path
+    # It fine-tuned the model that was active (the few-shot recipe), keeping its network.
+    meta = models[0].metadata
+    assert meta["retrained_from"] == Path(tiny_model_dir).name and "fine_tuned_from" in meta
     assert style.style_set.active_model.name == models[0].name
     assert doc.wait_idle(60000)
     assert doc.probabilities.shape == (doc.mesh.n_edges,)
@@ -103,3 +108,22 @@ def test_event_loop_stays_responsive_while_training(qtbot, small_window):
     # a blocked UI thread would give no ticks at all until the end; a live one ticks throughout
     assert len(ticks) >= 3 and len(ticks) >= seconds * 2
     QtWidgets.QApplication.processEvents()
+
+
+def test_from_scratch_trains_the_fast_network_instead_of_fine_tuning(qtbot, small_window):
+    w = small_window
+    style = w.style
+    style.add_current("sphere")
+    w.style_panel.scratch_box.setChecked(True)
+    try:
+        assert style.from_scratch
+        style.train_config_overrides = {"max_epochs": 1, "patience": 1, "max_seconds": None}
+        with qtbot.waitSignal(style.training_finished, timeout=120000) as finished:
+            assert style.retrain()
+        assert finished.args == ["done"]
+        meta = style.models()[-1].metadata
+        assert "fine_tuned_from" not in meta and "retrained_from" not in meta
+        assert meta["train_config"]["model"]["hidden"] == 32  # the fast network
+    finally:
+        w.style_panel.scratch_box.setChecked(False)
+    assert not style.from_scratch

@@ -71,8 +71,8 @@ def test_graphseam_train_workers_on_the_cluster(ray_cluster, tmp_path):
     for i in range(5):
         write_cube(data / f"cube{i}.obj", n=4, seed=20 + i)
     out = tmp_path / "model"
-    done = run_cli("--quiet", "train", data, "--arch", "fast", "--epochs", "3", "--workers", "2", "--address",
-                   ray_cluster, "--out", out)
+    done = run_cli("--quiet", "train", data, "--from-scratch", "--arch", "fast", "--epochs", "3", "--workers", "2",
+                   "--address", ray_cluster, "--out", out)
     assert done.returncode == 0, done.stderr
     model = load_model(out)
     assert model.metadata["distributed"]["workers"] == 2 and model.metadata["epochs_run"] == 3

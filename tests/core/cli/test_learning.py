@@ -8,7 +8,8 @@ from core.io import load_mesh
 from core.io.obj import write_obj
 from tests.core.learning_meshes import uv_cube
 
-QUICK = ["--arch", "sage-mean", "--hidden", "8", "--layers", "2", "--epochs", "3", "--lr", "0.01", "--seed", "1"]
+QUICK = ["--from-scratch", "--arch", "sage-mean", "--hidden", "8", "--layers", "2", "--epochs", "3", "--lr", "0.01",
+         "--seed", "1"]
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +47,7 @@ def test_train_with_explicit_validation_and_config_file(data, tmp_path):
     (tmp_path / "c.json").write_text(cfg.to_json())
     out = tmp_path / "m"
     assert main(["--quiet", "train", str(data / "cube0.obj"), "--val", str(data / "cube2.obj"),
-                 "--config", str(tmp_path / "c.json"), "--patience", "7", "--out", str(out)]) == 0
+                 "--from-scratch", "--config", str(tmp_path / "c.json"), "--patience", "7", "--out", str(out)]) == 0
     doc = json.loads((out / "model.json").read_text())
     assert doc["model"]["arch"] == "gcn" and doc["features"]["vertex"] == ["position"]
     assert doc["metadata"]["train_config"]["patience"] == 7
@@ -179,3 +180,28 @@ def test_orders_average_the_model_over_both_endpoint_orders(data, model_dir, tmp
     assert json.loads((tmp_path / "r.json").read_text())["orders"] == 2
     assert main(["--quiet", "predict", str(data / "cube0.obj"), "--model", str(model_dir), "--orders", "0",
                  "--out", str(out)]) == 2
+
+
+def test_train_fine_tunes_the_bundled_model_by_default(data, tmp_path, capsys):
+    from core.learn import recipes
+    from core.resources import bundled_model_dir
+
+    out = tmp_path / "ft"
+    assert main(["train", str(data), "--epochs", "1", "--out", str(out)]) == 0
+    assert f"from {bundled_model_dir()}" in capsys.readouterr().out
+    doc = json.loads((out / "model.json").read_text())
+    bundled = json.loads((bundled_model_dir() / "model.json").read_text())
+    assert doc["model"] == bundled["model"] and doc["features"] == bundled["features"]
+    assert doc["metadata"]["train_config"]["lr"] == recipes.few_shot().lr
+    assert doc["metadata"]["fine_tuned_from"]["train_config"] == bundled["metadata"]["train_config"]
+    # The same network: it starts from the bundled model's tuned post-processing settings.
+    carried = doc["metadata"]["postprocess"]
+    assert carried["params"] == bundled["metadata"]["postprocess"]["params"] and carried["inherited"] is True
+
+
+def test_a_network_flag_without_from_scratch_is_refused(data, tmp_path, capsys):
+    assert main(["train", str(data), "--arch", "fast", "--out", str(tmp_path / "m")]) == 2
+    err = capsys.readouterr().err
+    assert "--arch names a new network" in err and "--from-scratch" in err and not (tmp_path / "m").exists()
+    assert main(["train", str(data), "--from-scratch", "--init", str(data), "--out", str(tmp_path / "m")]) == 2
+    assert "give --init or --from-scratch, not both" in capsys.readouterr().err

@@ -140,8 +140,9 @@ def test_the_command_line(tmp_path, model_dir):
              ("--threshold", "nan"), ("--orders", "1000000000"), ("--min-shell-faces", "-5")]
     for flag, value in flags:
         cases.append((f"flag{flag}", ["unwrap", mesh, "--model", model_dir, "--out", out, flag, value]))
-    cases.append(("train--hidden", ["train", mesh, "--out", tmp_path / "new", "--hidden", "1000000000"]))
-    cases.append(("train--layers", ["train", mesh, "--out", tmp_path / "new", "--layers", "1000000000"]))
+    for flag in ("--hidden", "--layers"):
+        cases.append((f"train{flag}", ["train", mesh, "--from-scratch", "--out", tmp_path / "new", flag,
+                                       "1000000000"]))
     cases.append(("eval--orders", ["eval", "--model", model_dir, mesh, "--orders", "0"]))
     results = run_batch(cases, seconds=60)
     for case, change, fragment in DAMAGE[:3] + DAMAGE[13:14] + DAMAGE[15:17]:
