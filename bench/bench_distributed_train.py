@@ -43,7 +43,7 @@ def demo_data(count: int, offset: int = 0) -> list:
 
 
 def row(label: str, result, wall: float, extra: str = "") -> dict:
-    best = result.history[result.best_epoch] if result.best_epoch >= 0 else {}
+    best = result.best
     return {"label": label, "epochs": len(result.history), "best_epoch": result.best_epoch,
             "val_f1": best.get("val_f1"), "val_tpr": best.get("val_tpr"), "val_fpr": best.get("val_fpr"),
             "train_s": result.seconds, "wall_s": wall, "stop": result.stop_reason, "note": extra}

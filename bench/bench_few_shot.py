@@ -86,9 +86,9 @@ def split(family: str, meshes: list, k: int) -> tuple[list, list, list]:
     family's test meshes."""
     pairs = [(m, m.uv_seams.copy()) for m in meshes]
     test = pairs[-TEST_COUNT[family]:]
-    chosen = pairs[:k]
-    train, val = (chosen[:-1], chosen[-1:]) if k >= 3 else (chosen, [])
-    return train, val, test
+    from core.learn.retrain import holdout
+
+    return (*holdout(pairs[:k]), test)
 
 
 def fit(method: str, train_set, val_set, seconds: float, initial=None, lr: float | None = None,

@@ -226,38 +226,17 @@ def seam_metrics(seams: np.ndarray, truth: np.ndarray) -> dict:
 
 # --- training --------------------------------------------------------------------------------------------------
 
-def retrain_config(initial=None, **overrides) -> TrainConfig:
-    """The one-click retrain's settings (``core.learn.recipes.retrain_for``): fine-tuning the active model
-    ``initial`` (the few-shot recipe), or without one the fast recipe from scratch, with ``overrides`` on top."""
-    return recipes.retrain_for(initial, **overrides)
-
-
-def retrain(train_set, val_set, initial=None, progress=None, cancel=None, **overrides):
-    """``core.learn.retrain.retrain`` (fine-tune ``initial``, and with a validation mesh keep the fast network from
-    scratch instead when it validates better): returns its ``TrainResult`` (``result.cancelled`` when cancelled).
-
-    A background retrain leaves one core to the window: torch's intra-op pool is capped at ``cores - 1``
-    while it runs, otherwise training saturates every core and the window stutters.
-    """
-    import os
-
-    import torch
-
-    from core.learn.retrain import retrain as core_retrain
-
-    previous = torch.get_num_threads()
-    torch.set_num_threads(max(1, min(previous, (os.cpu_count() or 2) - 1)))
-    try:
-        return core_retrain(train_set, val_set, initial, progress=progress, cancel=cancel, **overrides)
-    finally:
-        torch.set_num_threads(previous)
+def retrain_config(**overrides) -> TrainConfig:
+    """The one-click retrain's settings without an active model (``core.learn.recipes.retrain_for``), with
+    ``overrides`` on top: what the window checks the overrides against before the trainer process starts."""
+    return recipes.retrain_for(None, **overrides)
 
 
 def retrain_job(emit, style_root: str, overrides: dict, cancel, model_dir: str, init_dir: str | None = None) -> tuple:
-    """The one-click retrain (run in the trainer process): :func:`retrain` from the model in ``init_dir`` (the
-    active one; None: the fast network from scratch) with ``overrides``, on every mesh of the
-    style set at ``style_root`` (the last one held out for validation when there are three or more), emitting
-    ``("progress", ProgressEvent)`` per epoch, and save the model to ``model_dir``.
+    """The one-click retrain (run in the trainer process): ``core.learn.retrain.retrain_style_set`` from the model
+    in ``init_dir`` (the active one; None: the fast network from scratch) with ``overrides``, on every mesh of the
+    style set at ``style_root``, emitting ``("progress", ProgressEvent)`` per epoch, and save the model to
+    ``model_dir``.
 
     Returns ``("done", model_dir, model)`` with the model as loaded back from ``model_dir`` (so what becomes
     active is what was saved, and the window does not load it on its thread), or ``("cancelled", None, None)``;
@@ -265,21 +244,15 @@ def retrain_job(emit, style_root: str, overrides: dict, cancel, model_dir: str, 
     """
     from core.data.style_set import StyleSet
     from core.learn.checkpoint import load_model as load_torch_model
+    from core.learn.retrain import retrain_style_set, save_retrained
 
     initial = load_torch_model(init_dir) if init_dir else None
-    pairs = StyleSet(style_root).training_pairs()
-    train_set, val_set = (pairs[:-1], pairs[-1:]) if len(pairs) >= 3 else (pairs, [])
-    result = retrain(train_set, val_set, initial, progress=lambda event: emit("progress", event), cancel=cancel,
-                     **overrides)
+    result, train_set, val_set = retrain_style_set(StyleSet(style_root).training_pairs(), initial,
+                                                   progress=lambda event: emit("progress", event), cancel=cancel,
+                                                   **overrides)
     if result.cancelled or cancel.cancelled:
         return "cancelled", None, None
-    save_model(model_dir, result.model, {"style_set_meshes": [m.name for m, _ in train_set + val_set],
-                                         "stop_reason": result.stop_reason, "train_seconds": result.seconds,
-                                         **({"retrained_from": Path(init_dir).name} if init_dir else {})})
+    save_retrained(model_dir, result, train_set, val_set, init_dir)
     return "done", model_dir, load_model(model_dir)
 
 
-def save_model(model_dir: str | Path, model, extra_metadata: dict | None = None) -> Path:
-    from core.learn import checkpoint
-
-    return checkpoint.save_model(model_dir, model, extra_metadata)

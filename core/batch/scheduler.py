@@ -111,7 +111,7 @@ class Scheduler:
                 elif slot.ref is not None and slot.ref in ready:
                     finished += self._finished(slot, queue, counts)
                 elif slot.job is not None and self._timed_out(slot):
-                    finished += self._give_up_on(slot, queue, counts, self._timeout_message(slot))
+                    finished += self._give_up_on(slot, queue, counts, self._timeout_message(slot.job))
                     counts["timed_out"] += 1
             report(self.progress, "batch", finished, total, failed=counts["failed"])
 
@@ -144,10 +144,7 @@ class Scheduler:
         limit = self.options.timeout_s
         return limit is not None and result.get("seconds", {}).get("task", 0.0) > limit
 
-    def _timeout_message(self, slot: _Slot) -> str:
-        return self._timeout_message_for(slot.job)
-
-    def _timeout_message_for(self, job: dict) -> str:
+    def _timeout_message(self, job: dict) -> str:
         return f"{job['input']}: timed out after {self.options.timeout_s:g} s"
 
     def _finished(self, slot: _Slot, queue: deque, counts: dict) -> int:
@@ -160,7 +157,7 @@ class Scheduler:
         slot.job, slot.ref = None, None
         if self._ran_too_long(result):  # it finished before the driver looked: still past the limit
             counts["timed_out"] += 1
-            return self._retry_or_fail(job, self._timeout_message_for(job), None, wall, queue, counts)
+            return self._retry_or_fail(job, self._timeout_message(job), None, wall, queue, counts)
         if result["status"] == "done":
             outputs = self._write_files(job["name"], result)
             self.manifest.record_done(job["name"], result, outputs, time.perf_counter() - slot.dispatched)

@@ -9,9 +9,7 @@ stdout as JSON lines; SIGTERM or Ctrl-C cancels it, and then nothing is saved.
 
 from __future__ import annotations
 
-import os
 import signal
-from pathlib import Path
 
 from core.cli.blender_exchange import result_document
 
@@ -38,35 +36,21 @@ def retrain(style_root: str, max_epochs: int | None, max_seconds: float | None, 
     for i, name in enumerate(names):
         report(progress, "load", i, len(names), name)
         pairs.append(style.load(name))
-    train_set, val_set = (pairs[:-1], pairs[-1:]) if len(pairs) >= 3 else (pairs, [])
+    from core.learn.retrain import retrain_style_set, save_retrained
+
     cancel = CancelToken()
     previous = {s: signal.signal(s, lambda *_: cancel.cancel()) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
-        result = _train(train_set, val_set, initial, progress, cancel, changes)
+        result, train_set, val_set = retrain_style_set(pairs, initial, progress=progress, cancel=cancel, **changes)
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
     if result.cancelled or cancel.cancelled:
         return 130, result_document("retrain", None, outcome="cancelled")
-    from core.learn.checkpoint import save_model
-
     model_dir = style.new_model_dir()
-    save_model(model_dir, result.model, {"style_set_meshes": [m.name for m, _ in train_set + val_set],
-                                         "stop_reason": result.stop_reason, "train_seconds": result.seconds,
-                                         "retrained_from": Path(init_dir).name})
+    save_retrained(model_dir, result, train_set, val_set, init_dir)
     style.set_active_model(model_dir.name)
-    best = result.history[result.best_epoch] if result.best_epoch >= 0 else {}
     return 0, result_document("retrain", None, outcome="done", model=str(model_dir), model_name=model_dir.name,
                               meshes=names, validation=[m.name for m, _ in val_set], epochs=len(result.history),
                               best_epoch=result.best_epoch, stop_reason=result.stop_reason,
-                              seconds=round(result.seconds, 3), best=best)
-
-
-def _train(train_set, val_set, initial, progress, cancel, changes):
-    """``core.learn.retrain.retrain`` leaving one core to Blender, as the app leaves one to its window."""
-    import torch
-
-    from core.learn.retrain import retrain
-
-    torch.set_num_threads(max(1, min(torch.get_num_threads(), (os.cpu_count() or 2) - 1)))
-    return retrain(train_set, val_set, initial, progress=progress, cancel=cancel, **changes)
+                              seconds=round(result.seconds, 3), best=result.best)

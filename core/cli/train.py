@@ -190,7 +190,7 @@ def run(args) -> int:
     metadata = {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                 "training_seconds": round(result.seconds, 3)}
     save_model(args.out, result.model, metadata)
-    best = result.history[result.best_epoch] if result.best_epoch >= 0 else {}
+    best = result.best
     summary = ", ".join(f"{k} {best[k]:.4f}" for k in ("loss", "val_loss", "val_tpr", "val_fpr", "val_f1")
                         if k in best)
     start = f" from {init}" if initial is not None else ""

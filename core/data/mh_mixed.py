@@ -81,16 +81,19 @@ def build_mix(out_dir: str | Path, data_dir: str | Path | None = None, config: M
         raise GraphSeamError(f"{out_dir}: holds an MHMIX build with other settings; use another folder")
     splits = split_assignment(MH10000Config.for_count(config.bodies, seed=config.seed))
     family, whole = BodyFamily(base, targets), BodyFamily(base, targets, group=None)
-    jobs = [(i, splits[i], kind, faces) for i in range(config.bodies) for kind, faces in variants(config, i, splits[i])]
+    total = sum(len(variants(config, i, splits[i])) for i in range(config.bodies))
     records = []
-    for n, (i, split, kind, faces) in enumerate(jobs):
-        name = f"{kind}_{i:03d}" + (f"_{faces // 1000}k" if faces else "")
-        rec_path = out_dir / "records" / f"{name}.json"
-        if rec_path.is_file() and (out_dir / split / f"{name}.obj").is_file():
-            records.append(json.loads(rec_path.read_text()))
-        else:
-            records.append(_build_one(out_dir, data_dir, (family, whole), config, i, split, kind, faces, name))
-        report(progress, "mhmix", n + 1, len(jobs))
+    for i in range(config.bodies):
+        body = None  # built at the first of its meshes that is not on disk yet, once for all of them
+        for kind, faces in variants(config, i, splits[i]):
+            name = f"{kind}_{i:03d}" + (f"_{faces // 1000}k" if faces else "")
+            rec_path = out_dir / "records" / f"{name}.json"
+            if rec_path.is_file() and (out_dir / splits[i] / f"{name}.obj").is_file():
+                records.append(json.loads(rec_path.read_text()))
+            else:
+                body = body if body is not None else family.body(config.seed, i)
+                records.append(_build_one(out_dir, data_dir, body, whole, config, i, splits[i], kind, faces, name))
+            report(progress, "mhmix", len(records), total)
     manifest = {"schema_version": MIX_SCHEMA_VERSION, "dataset": "MHMIX", "config": _config_dict(config),
                 "source": {"base": str(base), "targets": str(targets)},
                 "split": {s: [r["file"] for r in records if r["split"] == s] for s in ("train", "val", "test")},
@@ -105,16 +108,16 @@ def _config_dict(config: MixConfig) -> dict:
     return d
 
 
-def _build_one(out_dir: Path, data_dir: Path, families: tuple, config: MixConfig, index: int, split: str,
-               kind: str, faces: int | None, name: str) -> dict:
+def _build_one(out_dir: Path, data_dir: Path, body, whole, config: MixConfig, index: int, split: str, kind: str,
+               faces: int | None, name: str) -> dict:
+    """Write one mesh of body ``index`` (the generated ``body``; ``whole``: the family of the whole base that
+    proxies are fitted on) and its record."""
     from core.data.decimate import decimate, seam_preservation_problems
     from core.data.proxy import fitted_meshes
     from core.io.obj import write_obj
     from core.mesh import shell_labels
 
     t0 = time.perf_counter()
-    family, whole = families
-    body = family.body(config.seed, index)
     if kind == BODY:
         mesh = body
     else:

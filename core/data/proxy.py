@@ -17,6 +17,7 @@ family of a proxy the way MH10000 is one of the base body. Garments (``.mhclo``)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -128,6 +129,19 @@ def fitted_meshes(proxy_obj: str | Path, bodies: list[Mesh], whole) -> list[Mesh
     ``bodies`` carry ``metadata["family"]`` (:meth:`core.data.family.BodyFamily.body`); ``whole`` is a
     :class:`~core.data.family.BodyFamily` of the whole base (``group=None``: helpers included, which garments and
     some proxies are fitted to) on the same targets, which gives each body's positions of every base vertex."""
+    mesh, fitting = _proxy_source(str(Path(proxy_obj).resolve()))
+    out = []
+    for body in bodies:
+        base = whole.positions(whole.weights_of(body.metadata["family"]))
+        fitted = mesh.with_vertices(fitting.positions(base), name=f"{Path(proxy_obj).stem}_{body.name}")
+        fitted.metadata["family"] = dict(body.metadata.get("family", {}))
+        out.append(fitted)
+    return out
+
+
+@lru_cache(maxsize=8)
+def _proxy_source(proxy_obj: str) -> tuple[Mesh, ProxyFitting]:
+    """The proxy's mesh and its fitting, read once per process (a dataset fits each proxy to many bodies)."""
     from core.io import load_mesh
 
     proxy_obj = Path(proxy_obj)
@@ -140,10 +154,4 @@ def fitted_meshes(proxy_obj: str | Path, bodies: list[Mesh], whole) -> list[Mesh
     if mesh.n_vertices != fitting.n_vertices:
         raise ProxyError(f"{fitting_file}: {fitting.n_vertices} vertex lines for the {mesh.n_vertices} vertices of "
                          f"{proxy_obj.name}")
-    out = []
-    for body in bodies:
-        base = whole.positions(whole.weights_of(body.metadata["family"]))
-        fitted = mesh.with_vertices(fitting.positions(base), name=f"{proxy_obj.stem}_{body.name}")
-        fitted.metadata["family"] = dict(body.metadata.get("family", {}))
-        out.append(fitted)
-    return out
+    return mesh, fitting

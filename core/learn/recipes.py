@@ -133,8 +133,7 @@ def few_shot_for(initial, **changes) -> TrainConfig:
 def retrain_for(initial=None, **changes) -> TrainConfig:
     """The one-click retrain's settings (the app's and the Blender add-on's): fine-tuning the active model
     ``initial`` with :func:`few_shot_for`, or with no model :func:`retrain` from scratch; ``changes`` on top."""
-    config = few_shot_for(initial) if initial is not None else retrain()
-    return replace(config, **changes) if changes else config
+    return few_shot_for(initial, **changes) if initial is not None else replace(retrain(), **changes)
 
 
 def retrain() -> TrainConfig:

@@ -36,7 +36,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
-from core.learn.config import TrainConfig
+from core.learn.config import POSTPROCESS_KEY, TrainConfig
 from core.learn.dual import edge_values
 from core.errors import GraphSeamError
 from core.learn.metrics import confusion, rates, summed
@@ -65,6 +65,11 @@ class TrainResult:
     cancelled: bool = False
     stop_reason: str = ""
     seconds: float = 0.0
+
+    @property
+    def best(self) -> dict:
+        """The kept epoch's figures (``history[best_epoch]``; empty when no epoch finished)."""
+        return self.history[self.best_epoch] if self.best_epoch >= 0 else {}
 
 
 @dataclass
@@ -306,11 +311,6 @@ def _train_epoch(network, optimizer: torch.optim.Optimizer, graphs: list[_Graph]
     return loss_sum, weight_sum, False
 
 
-POSTPROCESS_KEY = "postprocess"
-"""``core.seams.tuning.METADATA_KEY``: the post-processing settings a model carries, which a fine-tuned model
-inherits from the model it started from."""
-
-
 def _record_run(model: SeamModel, result: TrainResult, config: TrainConfig, train_set, val_set,
                 initial: SeamModel | None) -> None:
     """Write how the model was trained into ``model.metadata`` (saved with it), with the provenance of the model
@@ -329,7 +329,8 @@ def _record_run(model: SeamModel, result: TrainResult, config: TrainConfig, trai
                                              ("train_config", "best_epoch", "epochs_run", "train_meshes", "best",
                                               "fine_tuned_from") if k in initial.metadata}
         if POSTPROCESS_KEY in initial.metadata:  # the same network: its tuned post-processing is where to start
-            model.metadata[POSTPROCESS_KEY] = {**copy.deepcopy(initial.metadata[POSTPROCESS_KEY]), "inherited": True}
+            model.metadata[POSTPROCESS_KEY] = {**copy.deepcopy(initial.metadata[POSTPROCESS_KEY]),
+                                               "inherited": True}
 
 
 def predicted_seams(mesh, model: SeamModel, threshold: float = 0.5) -> np.ndarray:
