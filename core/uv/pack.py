@@ -4,7 +4,10 @@ Each shell is first turned (a rotation, never a mirror) so its minimum-area boun
 and taller than wide; xatlas then packs the charts with ``rotate_charts`` off (xatlas 0.0.11 may still turn a
 chart by 180°). xatlas only chooses placements: each shell's placement is read back as a rotation and a
 translation, applied with one common scale to the float64 UVs (see :func:`pack`), so a shell is never mirrored
-and the texel density is uniform; the atlas is scaled isotropically into the unit square.
+and the texel density is uniform; the atlas is scaled isotropically into the unit square. The largest shell is
+also tried at its smallest bounding square (which sets the scale when one shell dominates a square atlas), and
+the better of the two packings is kept (``bench/results/packing.md``: on the MakeHuman body and proxies this
+reaches the bound of any square packing).
 """
 
 from __future__ import annotations
@@ -19,11 +22,13 @@ from scipy.spatial import ConvexHull, QhullError
 @dataclass(frozen=True)
 class PackOptions:
     """``padding`` in texels of an atlas ``resolution`` texels wide; ``rotate``: align shells to their
-    minimum-area bounding rectangle before packing."""
+    minimum-area bounding rectangle before packing; ``square`` (with ``rotate``, in :func:`pack`): also try the
+    largest shell at its smallest bounding square and keep the better packing."""
 
     padding: int = 2
     resolution: int = 1024
     rotate: bool = True
+    square: bool = True
 
 
 def _min_area_rotation(points: np.ndarray) -> np.ndarray:
@@ -50,6 +55,42 @@ def _min_area_rotation(points: np.ndarray) -> np.ndarray:
     if w[k] > h[k]:
         rot = np.array([[0.0, -1.0], [1.0, 0.0]]) @ rot
     return rot
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    try:
+        return points[ConvexHull(points).vertices]
+    except (QhullError, ValueError):
+        return points
+
+
+def _max_side(hull: np.ndarray, ang: np.ndarray) -> np.ndarray:
+    """Largest bounding-box side of ``hull`` turned by each of ``ang``."""
+    c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
+    xs = hull[:, 0][None] * c + hull[:, 1][None] * s
+    ys = -hull[:, 0][None] * s + hull[:, 1][None] * c
+    return np.maximum(xs.max(1) - xs.min(1), ys.max(1) - ys.min(1))
+
+
+def min_square_rotation(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """``(rotation 2x2, side)``: the turn of ``points`` whose axis-aligned bounding square is smallest (a square
+    atlas holds a dominant shell best this way, not at its minimum-area rectangle). Angles every 0.25 degrees,
+    then refined around the best by ternary steps."""
+    hull = _hull(points)
+    ang = np.linspace(0.0, np.pi / 2, 361, endpoint=False)
+    side = _max_side(hull, ang)
+    k = int(np.argmin(side))
+    a, b = ang[k] - np.pi / 720, ang[k] + np.pi / 720
+    for _ in range(20):
+        m1, m2 = a + (b - a) / 3, b - (b - a) / 3
+        s1, s2 = _max_side(hull, np.array([m1, m2]))
+        a, b = (a, m2) if s1 <= s2 else (m1, b)
+    t = 0.5 * (a + b)
+    best = float(_max_side(hull, np.array([t]))[0])
+    if best > side[k]:
+        t, best = ang[k], float(side[k])
+    c, s_ = np.cos(t), np.sin(t)
+    return np.array([[c, s_], [-s_, c]]), best
 
 
 def rotate_shells(uv: np.ndarray, shell_of_vertex: np.ndarray, n_shells: int) -> np.ndarray:
@@ -122,9 +163,43 @@ def pack(uv: np.ndarray, faces: np.ndarray, shell_of_face: np.ndarray, shell_of_
     xatlas only decides where each shell goes: the placement is read back as one rotation + translation per
     shell (a least-squares fit, which cannot mirror) with one common scale, and applied to the float64 UVs, so
     packing never changes a shell's shape or orientation.
+
+    With ``options.rotate``, every shell is turned to its minimum-area rectangle; the largest shell is also tried
+    turned to its smallest bounding square instead (when that square is at least 1 % smaller), and the packing
+    with the higher utilization is kept: when one shell dominates, the square it needs sets the atlas' scale.
     """
-    if options.rotate:
-        uv = rotate_shells(uv, shell_of_vertex, n_shells)
+    if not options.rotate:
+        return _xatlas_pack(uv, faces, shell_of_face, shell_of_vertex, n_shells, options)
+    uv = rotate_shells(uv, shell_of_vertex, n_shells)
+    best = _xatlas_pack(uv, faces, shell_of_face, shell_of_vertex, n_shells, options)
+    alt = _dominant_square(uv, faces, shell_of_face, shell_of_vertex, n_shells) if options.square else None
+    if alt is not None:
+        other = _xatlas_pack(alt, faces, shell_of_face, shell_of_vertex, n_shells, options)
+        if other[1] > best[1]:
+            best = other
+    return best
+
+
+def _dominant_square(uv, faces, shell_of_face, shell_of_vertex, n_shells) -> np.ndarray | None:
+    """``uv`` with the largest shell (by UV area) turned to its smallest bounding square, or None when that
+    square is not at least 1 % smaller than the one of its current turn."""
+    corner = uv[faces]
+    a, b = corner[:, 1] - corner[:, 0], corner[:, 2] - corner[:, 0]
+    areas = np.bincount(shell_of_face, weights=np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), minlength=n_shells)
+    idx = np.flatnonzero(shell_of_vertex == int(np.argmax(areas)))
+    if len(idx) < 3:
+        return None
+    pts = uv[idx]
+    rot, side = min_square_rotation(pts)
+    if side >= 0.99 * float((pts.max(0) - pts.min(0)).max()):
+        return None
+    out = uv.copy()
+    out[idx] = pts @ rot.T
+    return out
+
+
+def _xatlas_pack(uv, faces, shell_of_face, shell_of_vertex, n_shells, options) -> tuple[np.ndarray, float]:
+    """xatlas' placement of the shells as they are turned (rotation of charts off), applied to ``uv``."""
     spread = _spread(uv, shell_of_vertex, n_shells)
     atlas = xatlas.Atlas()
     atlas.add_uv_mesh(np.ascontiguousarray(spread, dtype=np.float32), np.ascontiguousarray(faces, dtype=np.uint32))

@@ -81,3 +81,50 @@ def test_shelf_pack_keeps_shapes_and_separates_shells():
             (lo1, hi1), (lo2, hi2) = boxes[i], boxes[j]
             assert (hi1 < lo2).any() or (hi2 < lo1).any()
     assert util > 0.3
+
+
+def test_min_square_rotation_finds_the_smallest_bounding_square():
+    from core.uv.pack import min_square_rotation
+
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(60, 2)) * [3.0, 1.0]
+    pts = pts @ np.array([[np.cos(0.4), -np.sin(0.4)], [np.sin(0.4), np.cos(0.4)]]).T
+    rot, side = min_square_rotation(pts)
+    assert np.linalg.det(rot) == pytest.approx(1.0) and rot @ rot.T == pytest.approx(np.eye(2))
+    turned = pts @ rot.T
+    assert (turned.max(0) - turned.min(0)).max() == pytest.approx(side)
+    brute = min((q.max(0) - q.min(0)).max() for q in
+                (pts @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]]).T
+                 for t in np.linspace(0, np.pi / 2, 3601)))
+    assert side <= brute + 1e-9
+
+
+def _hexagon_and_squares():
+    """A regular hexagon (its smallest bounding square is turned 15 degrees from its minimum-area rectangle)
+    and four small squares, as per-corner UVs."""
+    ang = np.arange(6) * np.pi / 3
+    ring = np.stack([np.cos(ang), np.sin(ang)], 1) * 3.0
+    tris = [np.stack([np.zeros(2), ring[i], ring[(i + 1) % 6]]) for i in range(6)]
+    shell = [0] * 6
+    for k in range(4):
+        sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) * 0.6 + [10 + 2 * k, 0]
+        tris += [sq[[0, 1, 2]], sq[[0, 2, 3]]]
+        shell += [k + 1, k + 1]
+    corner = np.array(tris)
+    sof = np.array(shell)
+    return corner.reshape(-1, 2), np.arange(corner.shape[0] * 3).reshape(-1, 3), sof, np.repeat(sof, 3)
+
+
+def test_square_turn_of_the_dominant_shell_packs_at_least_as_well_and_keeps_the_invariants():
+    uv, faces, sof, sov = _hexagon_and_squares()
+    plain, u_plain = pack(uv, faces, sof, sov, 5, PackOptions(square=False))
+    corner, util = pack(uv, faces, sof, sov, 5, PackOptions())
+    assert util > u_plain + 0.02  # the hexagon turned to its smallest square: a smaller atlas
+    assert corner.min() >= 0 and corner.max() <= 1 and (_area(corner) > 0).all()  # inside, never mirrored
+    ratios = _area(corner) / _area(uv[faces])
+    assert np.ptp(ratios) < 1e-3 * ratios.mean()  # one scale for every shell
+    # Lengths within the hexagon keep their ratios (a rotation and a scale, nothing else).
+    hexagon = corner[sof == 0].reshape(-1, 2)
+    d0 = np.linalg.norm(uv[faces][sof == 0].reshape(-1, 2)[1:] - uv[faces][sof == 0].reshape(-1, 2)[0], axis=1)
+    d1 = np.linalg.norm(hexagon[1:] - hexagon[0], axis=1)
+    assert d1 / d1.max() == pytest.approx(d0 / d0.max(), abs=1e-4)
