@@ -154,7 +154,8 @@ POSTPROCESS_RANGES = {
     "dst": Range("bool"), "dst_min_weight": Range("float", 0.0, 1.0, lo_open=True), "dst_keep_seams": Range("bool"),
     "nested": Range("bool"), "max_gap": Range("int", 0, 32),
     "gap_min_probability": Range("float", 0.0, 1.0, lo_open=True), "max_spur": Range("int", 0, 32),
-    "spur_max_probability": _PROB,
+    "spur_max_probability": _PROB, "scale_faces": Range("int", 0, 10 ** 9),
+    "keep_small_above": Range("float", 0.0, 2.0),
 }
 """``core.seams.postprocess.PostprocessParams``'s fields: what a model may carry and what a flag may ask for."""
 

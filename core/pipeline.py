@@ -44,6 +44,8 @@ class PipelineResult:
         unwrap: the :class:`~core.uv.unwrap.UnwrapResult` (None when run with ``unwrap=False``).
         params: the post-processing settings used (None for a seam source).
         seconds: wall time of each stage and sub-stage.
+        familiarity: how like its training meshes the model found this mesh
+            (:class:`~core.learn.familiarity.Assessment`), None without a model or when it carries no reference.
     """
 
     mesh: Mesh
@@ -53,6 +55,7 @@ class PipelineResult:
     unwrap: UnwrapResult | None
     params: PostprocessParams | None
     seconds: dict = field(default_factory=dict)
+    familiarity: object = None
 
     def report(self, labels: np.ndarray | None = None) -> dict:
         """Every figure of the map, JSON-ready (non-finite numbers are None): the unwrap's report with the
@@ -64,6 +67,8 @@ class PipelineResult:
         figures["seconds"] = {**{k: round(v, 6) for k, v in self.seconds.items()}, **figures.get("seconds", {})}
         if self.params is not None:
             figures["postprocess"] = self.params.to_dict()
+        if self.familiarity is not None:
+            figures["familiarity"] = self.familiarity.summary()
         if labels is not None:
             from core.learn.metrics import confusion, rates
 
@@ -107,13 +112,20 @@ def run(mesh: Mesh, *, model=None, probabilities=None, seams=None,
                              f"got {', '.join(given) or 'none'}")
     seconds: dict[str, float] = {}
     stages: dict[str, np.ndarray] = {}
+    familiarity = None
     if model is not None:
-        from core.learn.predict import predict  # torch, only when a model is used
+        from core.learn.familiarity import assess
+        from core.learn.predict import predict_with_embeddings  # torch only for a model with a torch network
 
         report(progress, "predict", 0, 1)
         t = time.perf_counter()
-        probabilities = predict(mesh, model, orders=orders)
+        probabilities, embeddings = predict_with_embeddings(mesh, model, orders=orders,
+                                                            embed=model.familiarity is not None)
         seconds["predict"] = time.perf_counter() - t
+        if embeddings is not None:
+            t = time.perf_counter()
+            familiarity = assess(mesh, model, probabilities, params.threshold, embeddings)
+            seconds["familiarity"] = time.perf_counter() - t
         report(progress, "predict", 1, 1)
         _check_cancel(cancel)
     if probabilities is not None:
@@ -127,7 +139,8 @@ def run(mesh: Mesh, *, model=None, probabilities=None, seams=None,
         result = unwrap(mesh, seams, options)
         report(progress, "unwrap", 1, 1)
     return PipelineResult(mesh=mesh, probabilities=probabilities, stages=stages, seams=seams, unwrap=result,
-                          params=params if probabilities is not None else None, seconds=seconds)
+                          params=params if probabilities is not None else None, seconds=seconds,
+                          familiarity=familiarity)
 
 
 def live_steps(mesh: Mesh, *, probabilities=None, seams=None, params: PostprocessParams = PostprocessParams(),

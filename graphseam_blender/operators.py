@@ -71,6 +71,10 @@ class GRAPHSEAM_OT_predict_seams(_MeshOperator, bpy.types.Operator):
             return self.fail(exc)
         show_params(settings, result["params"])
         _report_warnings(self, result)
+        known = (result.get("report") or {}).get("familiarity") or {}
+        if known.get("unlike_training"):
+            self.report({"WARNING"}, f"GraphSeam: this mesh is unlike the style set (confidence "
+                                     f"{known['confidence']:.0%}): correct a few seams and retrain")
         if unmatched:
             self.report({"WARNING"}, f"{unmatched} predicted seam(s) are no edge of the mesh; skipped")
         p = result["params"]

@@ -19,9 +19,11 @@ CANDIDATE_MIN = 0.1
 
 UV_COMPRESSED = "compressed"
 UV_STRETCHED = "stretched"
+TEACH_RGB = np.array([0, 230, 230], dtype=np.uint8)
+"""The teaching region the artist stepped to (Model confidence > Next): cyan."""
 LEGEND_3D = (("seams", SEAM_RGB, "rectangle"), ("added cuts", CUT_RGB, "rectangle"),
              ("likely seams: P(seam)", PROBABILITY_CMAP[2], "rectangle"),
-             ("selected shell", HIGHLIGHT_RGB, "rectangle"))
+             ("selected shell", HIGHLIGHT_RGB, "rectangle"), ("region to check", TEACH_RGB, "rectangle"))
 """``(text, colour, face)`` of every colour of the 3D view (the surface grey and shell colours aside)."""
 LEGEND_UV = (("selected shell", HIGHLIGHT_RGB, "rectangle"), ("flipped faces", FLIP_RGB, "rectangle"))
 """The UV view's colours beside its distortion bar (blue: compressed, white: none, red: stretched)."""

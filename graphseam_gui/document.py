@@ -65,6 +65,9 @@ class Document(QtCore.QObject):
     - ``error(str)``: something the user asked for failed (a bad file or model, a failed job); the document keeps
       the state it had.
     - ``opened(str)``: a file loaded by :meth:`open_mesh` became the mesh (after ``mesh_changed``); its path.
+    - ``familiarity_changed()``: a new :attr:`familiarity` (how like the model's training meshes this mesh is) and
+      :attr:`teaching_regions` (where a correction would teach the model most), or both cleared.
+    - ``teach_changed(int)``: :meth:`step_teaching` chose another teaching region (its index, -1 for none).
     """
 
     mesh_changed = QtCore.Signal()
@@ -78,6 +81,8 @@ class Document(QtCore.QObject):
     status = QtCore.Signal(str)
     error = QtCore.Signal(str)
     opened = QtCore.Signal(str)
+    familiarity_changed = QtCore.Signal()
+    teach_changed = QtCore.Signal(int)
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -97,6 +102,9 @@ class Document(QtCore.QObject):
         self.selected_shell = -1
         self.model = None
         self.model_dir: Path | None = None
+        self.familiarity = None  # core.learn.familiarity.Assessment of the current prediction, or None
+        self.teaching_regions: list = []
+        self.teach_index = -1
         self.undo_stack = QtGui.QUndoStack(self)
         self.timings: dict[str, float] = {}  # seconds of the last job of each stage (the stats panel shows them)
         self.scheduler = Scheduler(self)
@@ -121,6 +129,7 @@ class Document(QtCore.QObject):
         self.shell_count, self.shell_of_face = pipeline.shells(mesh, self.seams)
         self.unwrap_result = self.unwrap_seams = None
         self.selected_shell = -1
+        self.set_familiarity(None)
         self.undo_stack.clear()
         self.scheduler.send_mesh(mesh)  # also: a file still loading no longer replaces this mesh
         self.seam_source = "prediction" if self.model is not None else ("labels" if labels is not None
@@ -191,6 +200,27 @@ class Document(QtCore.QObject):
         if self.probabilities is not None:
             return "prediction", self.probabilities
         return "none", None
+
+    def set_familiarity(self, insight: tuple | None) -> None:
+        """``(Assessment, [Region])`` of the current prediction (``graphseam_gui.pipeline.predict_with_insight``),
+        or None; no teaching region is chosen."""
+        self.familiarity, regions = (None, []) if insight is None else insight
+        self.teaching_regions = list(regions)
+        self.teach_index = -1
+        self.familiarity_changed.emit()
+        self.teach_changed.emit(-1)
+
+    def step_teaching(self, step: int = 1) -> int:
+        """Go to the next (``step`` 1) or previous (-1) teaching region, wrapping around; returns its index."""
+        if not self.teaching_regions:
+            return -1
+        n = len(self.teaching_regions)
+        if self.teach_index < 0:
+            self.teach_index = 0 if step > 0 else n - 1
+        else:
+            self.teach_index = (self.teach_index + step) % n
+        self.teach_changed.emit(self.teach_index)
+        return self.teach_index
 
     def set_probabilities(self, probabilities: np.ndarray) -> None:
         """A prediction of the current mesh (the scheduler's result)."""

@@ -26,6 +26,7 @@ from .questions import Questions
 from .responsive import AppDocument, smooth_panels
 from .style_model import StyleSetModel
 from .style_panel import StylePanel
+from .teaching_panel import TeachingPanel
 from .tools import ToolController
 from .uv_view import UVView
 from .workers import ProcessWorker, process_events_until
@@ -64,6 +65,10 @@ class MainWindow(QtWidgets.QMainWindow, Questions):
         rl.addWidget(box)
         box = QtWidgets.QGroupBox("Stats")
         QtWidgets.QVBoxLayout(box).addWidget(self.stats)
+        rl.addWidget(box)
+        self.teaching = TeachingPanel(self.doc)
+        box = QtWidgets.QGroupBox("Model confidence")
+        QtWidgets.QVBoxLayout(box).addWidget(self.teaching)
         rl.addWidget(box)
         rl.addStretch(1)
         self._dock("Controls", right, QtCore.Qt.RightDockWidgetArea)
@@ -191,7 +196,8 @@ class MainWindow(QtWidgets.QMainWindow, Questions):
         from_model = doc.seam_source == "prediction" and doc.probabilities is not None
         source = ("prediction", doc.probabilities) if from_model else ("labels", doc.seams.copy())
         labels = doc.labels if from_model else None
-        return self._export(pipeline.report_job, (doc.mesh, source, doc.settings, str(path), labels), path,
+        return self._export(pipeline.report_job, (doc.mesh, source, doc.settings, str(path), labels,
+                                                  doc.familiarity), path,
                             "report", wait)
 
     def _export(self, fn, args: tuple, path, what: str, wait: bool) -> bool:

@@ -133,9 +133,28 @@ def _timed(fn, *args):
     return value, time.perf_counter() - start
 
 
-def predict_job(emit, mesh: Mesh, model) -> tuple[np.ndarray, float]:
-    """The app's prediction (run in the worker process): probabilities and the seconds they took."""
-    return _timed(predict, mesh, model)
+def predict_with_insight(mesh: Mesh, model) -> tuple[np.ndarray, tuple | None]:
+    """Probabilities ``(E,)`` float32 and, when the model carries a familiarity reference, ``(Assessment,
+    [Region])`` (``core.learn.familiarity``: how like the style set the mesh is, and where a correction would teach
+    the model most), from one forward pass; else None. Uncertainty is measured at the model's tuned threshold."""
+    from core.learn import familiarity
+    from core.learn import predict as core_predict
+
+    probabilities, embeddings = core_predict.predict_with_embeddings(mesh, model,
+                                                                     embed=model.familiarity is not None)
+    if probabilities.shape != (mesh.n_edges,):
+        raise GraphSeamError(f"the model returned {probabilities.shape} probabilities for {mesh.n_edges} edges")
+    carried = pp_tuning.carried_params(model)
+    threshold = carried.threshold if carried is not None else _PP_DEFAULTS.threshold
+    found = None if embeddings is None else familiarity.assess(mesh, model, probabilities, threshold, embeddings)
+    return probabilities, None if found is None else (found, familiarity.teaching_regions(mesh, found))
+
+
+def predict_job(emit, mesh: Mesh, model) -> tuple[np.ndarray, float, tuple | None]:
+    """The app's prediction (run in the worker process): probabilities, the seconds they took, and the
+    familiarity insight of :func:`predict_with_insight`."""
+    (probabilities, insight), seconds = _timed(predict_with_insight, mesh, model)
+    return probabilities, seconds, insight
 
 
 # --- post-processing and unwrapping (core.pipeline) -------------------------------------------------------
@@ -190,16 +209,20 @@ def export_job(emit, mesh: Mesh, seams: np.ndarray, path: str) -> dict:
 
 
 def report_job(emit, mesh: Mesh, source: tuple, settings: SeamSettings, path: str,
-               labels: np.ndarray | None = None) -> dict:
+               labels: np.ndarray | None = None, familiarity=None) -> dict:
     """File > Export report (run in the export process): ``core.pipeline``'s report of the final-quality map,
     written atomically to ``path`` as JSON, exactly what ``graphseam unwrap --report`` writes for the same mesh,
     seams and settings. ``source`` is ``("prediction", probabilities)`` (post-processed with ``settings``) or
-    ``("labels", seams)``; with ``labels`` the report holds the seams' rates against them."""
+    ``("labels", seams)``; with ``labels`` the report holds the seams' rates against them, with ``familiarity``
+    (the prediction's :class:`~core.learn.familiarity.Assessment`) its summary, as ``graphseam unwrap --model``
+    writes it."""
     kind, values = source
     given = {"probabilities": values} if kind == "prediction" else {"seams": values}
     result = core_pipeline.run(mesh, **given, params=settings.postprocess_params(),
                                options=UnwrapOptions(quality="final"))
     figures = result.report(labels=labels)
+    if familiarity is not None and kind == "prediction":
+        figures["familiarity"] = familiarity.summary()
     _write(path, core_pipeline.write_report, path, figures)
     return figures
 

@@ -128,10 +128,11 @@ class Scheduler(QtCore.QObject):
     def _on_prediction(self, gen: int, kind: str, payload) -> None:
         if gen != self._predict_generation or kind != "done":
             return
-        probabilities, seconds = payload
+        probabilities, seconds, insight = payload
         if len(probabilities) != self.doc.mesh.n_edges:
             return  # belongs to a mesh that has been replaced
         self.doc.timings["predict"] = seconds
+        self.doc.set_familiarity(insight)
         self.doc.set_probabilities(probabilities)
         self.request_update(immediate=True)
 

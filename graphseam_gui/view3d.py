@@ -20,17 +20,18 @@ from PySide6 import QtCore
 from core.seams.edits import nearest_vertex
 
 from . import framing
-from .colors import (CANDIDATE_MIN, CUT_RGB, LEGEND_3D, PROBABILITY_CMAP, SEAM_RGB, add_legend, bar_args,
-                     face_colors, space_bar_title)
+from .colors import (CANDIDATE_MIN, CUT_RGB, LEGEND_3D, PROBABILITY_CMAP, SEAM_RGB, TEACH_RGB, add_legend,
+                     bar_args, face_colors, space_bar_title)
 from .plot_view import PlotView
 
 SEAM_COLOR = tuple(SEAM_RGB / 255.0)
 CUT_COLOR = tuple(CUT_RGB / 255.0)
+TEACH_COLOR = tuple(TEACH_RGB / 255.0)
 NO_LINES = np.zeros(0, dtype=np.int64)
 PATH_COLOR = (1.0, 0.55, 0.0)
 CLICK_SLOP_PX = 4
 PROBABILITY_COLORMAP = LinearSegmentedColormap.from_list("seam probability", PROBABILITY_CMAP)
-LEGEND_SIZE = (0.3, 0.12)
+LEGEND_SIZE = (0.3, 0.15)
 BAR_Y, BAR_HEIGHT = 0.04, 0.3
 """The P(seam) bar in the lower left corner, clear of a standing character's hands (the legend is upper right)."""
 
@@ -59,6 +60,7 @@ class MeshView(PlotView):
         self.surface = self.edges_poly = self.seams_poly = self.candidates_poly = self.cuts_poly = None
         self.surface_actor = self.edges_actor = self.seams_actor = self.marker_actor = None
         self.candidates_actor = self.cuts_actor = self.legend = None
+        self.teach_poly = None  # the teaching region stepped to (Model confidence), drawn over everything
         self.wireframe = False  # View > Show wireframe: every edge, not only the likely seams
         self.frame: framing.Frame | None = None  # the last reset's framing
         self._cut_edges = np.zeros(0, dtype=np.int64)
@@ -68,6 +70,7 @@ class MeshView(PlotView):
         document.seams_changed.connect(self.on_seams)
         document.unwrap_changed.connect(self.on_unwrap)
         document.selection_changed.connect(lambda _s: self.on_faces())
+        document.teach_changed.connect(self.on_teach)
         tools.tool_changed.connect(self.on_faces)
 
     # --- drawing -----------------------------------------------------------------------------------------------
@@ -85,6 +88,7 @@ class MeshView(PlotView):
                                   self.seams_poly), polys):
                 mine.copy_from(new)
             self.plotter.remove_actor("path-start", reset_camera=False, render=False)
+            self.teach_poly.copy_from(pv.PolyData(mesh.vertices, lines=NO_LINES))
         self._cut_edges = np.zeros(0, dtype=np.int64)
         self._path_start = -1
         self.reset_view()
@@ -110,6 +114,9 @@ class MeshView(PlotView):
                                      render=False, pickable=False)
         self.seams_actor = p.add_mesh(seams, color=SEAM_COLOR, line_width=5, name="seams", reset_camera=False,
                                       render=False, render_lines_as_tubes=False)
+        self.teach_poly = pv.PolyData(surface.points, lines=NO_LINES)
+        p.add_mesh(self.teach_poly, color=TEACH_COLOR, line_width=7, name="teach", reset_camera=False, render=False,
+                   pickable=False)
         self.legend = add_legend(p, LEGEND_3D, LEGEND_SIZE)
         self.picker.InitializePickList()
         self.picker.AddPickList(self.edges_actor)
@@ -173,6 +180,31 @@ class MeshView(PlotView):
         self.surface.cell_data["rgb"][:] = face_colors(doc.mesh.n_faces, doc.shell_of_face, doc.selected_shell,
                                                        self.tools.show_shells)
         self.surface.Modified()
+        self.request_render()
+
+    def on_teach(self, index: int) -> None:
+        """Draw the teaching region ``index`` (none for -1) and frame it, seen from outside the surface."""
+        if self.teach_poly is None or self.doc.mesh is None:
+            return
+        regions = self.doc.teaching_regions
+        if not 0 <= index < len(regions):
+            self.teach_poly.lines = NO_LINES
+            self.teach_poly.Modified()
+            self.request_render()
+            return
+        region = regions[index]
+        self.teach_poly.lines = lines_cells(self.doc.mesh.edges[region.edges])
+        self.teach_poly.Modified()
+        camera = self.plotter.camera
+        position, focal = np.array(camera.GetPosition()), np.array(camera.GetFocalPoint())
+        facing = region.normal if np.linalg.norm(region.normal) > 0 else position - focal
+        facing = facing / max(np.linalg.norm(facing), 1e-12)
+        size = float(np.linalg.norm(np.ptp(self.doc.mesh.vertices, axis=0)))
+        reach = max(1.5 * region.radius, 0.06 * size) / np.sin(np.radians(camera.GetViewAngle()) / 2)
+        up = np.array(self.frame.up if self.frame is not None else camera.GetViewUp(), dtype=np.float64)
+        if abs(float(up @ facing)) > 0.95:
+            up = np.array(camera.GetViewUp(), dtype=np.float64)
+        self.plotter.camera_position = [tuple(region.center + reach * facing), tuple(region.center), tuple(up)]
         self.request_render()
 
     def reset_view(self) -> None:

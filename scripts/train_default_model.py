@@ -43,6 +43,7 @@ from core.learn.config import TrainConfig  # noqa: E402
 from core.learn.metrics import confusion, rates, summed  # noqa: E402
 from core.learn.predict import predict  # noqa: E402
 from core.seams import tuning as pp_tuning  # noqa: E402
+from core.seams.postprocess import PostprocessParams  # noqa: E402
 
 DATASET = ROOT / "bench" / "data" / "mh10000"
 MIX = ROOT / "bench" / "data" / "mhmix"
@@ -137,6 +138,14 @@ MH10000 networks: ``bench/results/exp_pp_sweep_x48ft_tuned-deep-ft-w1.md``). Eac
 mesh at final quality, about 10 s for a 27k-face proxy."""
 
 
+TUNE_BASE = PostprocessParams(scale_faces=10000, max_gap=3, gap_min_probability=0.01, keep_small_above=0.8)
+"""The post-processing fields the grid does not vary: sizes meant for a 10k-face body and scaled to each mesh
+(``PostprocessParams.scale_faces``), seam gaps of up to 3 such edges closed when their geometric mean probability
+is at least 0.01, and small shells the model is sure of (0.8) kept. Chosen on the 21 validation meshes of MH10000
+and MHMIX by their post-processed shell counts (20 of 21 within 20 % of the artist's, against 13 of 21 with the
+sizes in edges; docs/postprocess.md, "Sizes that scale with the mesh")."""
+
+
 def tuning_meshes(data: dict) -> list:
     """The validation meshes the settings are chosen on: MH10000's 3 bodies and, with MHMIX, the 6 meshes of its
     first validation body (the 5 proxies and the body at full resolution), so that each grid point takes about a
@@ -149,12 +158,23 @@ def tuning_meshes(data: dict) -> list:
     return val
 
 
+def reference(model, data: dict):
+    """The familiarity reference of the last stage's meshes (training then validation), what its training run
+    attaches (``core.learn.training``)."""
+    from core.learn.familiarity import build
+
+    last = recipes.BUNDLED_STAGES[-1][2]
+    return build([m for m, _ in stage_data(data, last, "train") + stage_data(data, last, "val")], model)
+
+
 def finish(model, data: dict, log=say):
     """Choose the post-processing settings on :func:`tuning_meshes`, measure the MH10000 test bodies, write the
     metadata."""
+    if model.familiarity is None:
+        model.familiarity = reference(model, data)
     t = time.perf_counter()
     val = tuning_meshes(data)
-    tuned = pp_tuning.tune(val, [predict(m, model) for m, _ in val], **TUNE_GRID,
+    tuned = pp_tuning.tune(val, [predict(m, model) for m, _ in val], base=TUNE_BASE, **TUNE_GRID,
                            progress=lambda e: log(f"tuning: grid point {e.done} of {e.total}"))
     if tuned.params is not None:
         pp_tuning.carry(model, tuned.params, tuned.evidence())
@@ -192,11 +212,22 @@ def main(argv=None) -> int:
     how = ap.add_mutually_exclusive_group()
     how.add_argument("--continue-from", help="a model trained by this recipe's first stages: run the rest")
     how.add_argument("--adopt", help="a model folder already trained with every stage: package it, do not train")
+    how.add_argument("--add-familiarity", action="store_true",
+                     help="only give the model in --out its familiarity reference (core.learn.familiarity) from "
+                          "the last stage's training and validation meshes, the weights and settings unchanged")
     args = ap.parse_args(argv)
     import torch
 
     torch.set_num_threads(args.threads)
     data = splits(Path(args.dataset), Path(args.mix))
+    if args.add_familiarity:
+        model = load_model(args.out)
+        check_recipe(model)
+        model.familiarity = reference(model, data)
+        save_model(args.out, model)
+        print(f"wrote the familiarity reference of {args.out} ({model.familiarity.meshes} meshes, "
+              f"{model.familiarity.edges} edges)")
+        return 0
     if args.adopt:
         model = load_model(args.adopt)
         check_recipe(model)

@@ -134,4 +134,6 @@ def run(args) -> int:
           f"seam length {figures['seam_length']:.3f}, utilization {figures['utilization']:.3f}, "
           f"{figures['added_cut_edges']} added cut edges{settings_from}; wrote {out}"
           + (f" and {args.report}" if args.report else ""))
+    if result.familiarity is not None:
+        print(f"{mesh.name}: {result.familiarity.line()}")
     return 0

@@ -84,7 +84,13 @@ def _replace_folder(model_dir: Path, model: SeamModel, text: str) -> None:
         state = {k: v.detach().cpu().contiguous() for k, v in model.network.state_dict().items()}
         torch.save(state, tmp / WEIGHTS_FILE)
         (tmp / CONFIG_FILE).write_text(text, encoding="utf-8")
-        for name in (WEIGHTS_FILE, CONFIG_FILE):
+        names = [WEIGHTS_FILE, CONFIG_FILE]
+        if model.familiarity is not None:
+            from core.learn.familiarity import FILE
+
+            (tmp / FILE).write_bytes(model.familiarity.to_bytes())
+            names.append(FILE)
+        for name in names:
             _fsync_file(tmp / name)
         if model_dir.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{model_dir.name}.old-", dir=model_dir.parent))
@@ -125,7 +131,23 @@ def load_model(model_dir: str | Path) -> SeamModel:
     network.eval()
     from core.learn.models import SeamModel
 
-    return SeamModel(network, features, config, in_dim, metadata)
+    return SeamModel(network, features, config, in_dim, metadata, read_familiarity(model_dir))
+
+
+def read_familiarity(model_dir: Path):
+    """The folder's :class:`~core.learn.familiarity.Familiarity` reference, None when it has none; a file that is
+    not one raises :class:`ModelError` naming it."""
+    from core.learn.familiarity import FILE, Familiarity
+
+    path = Path(model_dir) / FILE
+    if not path.exists():
+        return None
+    if not path.is_file():
+        raise ModelError(f"{path}: not a regular file")
+    try:
+        return Familiarity.read(path)
+    except (ValueError, OSError) as exc:
+        raise ModelError(str(exc)) from None
 
 
 def _checked_network(model_dir: Path, in_dim: int, config):

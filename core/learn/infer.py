@@ -22,7 +22,7 @@ import math
 from pathlib import Path
 
 from core.errors import ModelError
-from core.learn.checkpoint import WEIGHTS_FILE, load_model
+from core.learn.checkpoint import WEIGHTS_FILE, load_model, read_familiarity
 from core.learn.config import CONFIG_FILE, read_model_document
 from core.learn.models import SeamModel, resolve_arch
 from core.learn.models.numpy_network import NUMPY_ARCHS, NumpySeamNetwork, state_shapes
@@ -47,9 +47,10 @@ def load_numpy_model(model_dir: str | Path) -> SeamModel | None:
         if n_parameters > MAX_MODEL_PARAMETERS or weights.stat().st_size > MAX_WEIGHTS_BYTES:
             return None
         network = NumpySeamNetwork(read_state_dict(weights), config, in_dim)
+        familiarity = read_familiarity(model_dir)
     except (ModelError, WeightsFormatError, ValueError, OSError):
         return None
-    return SeamModel(network, features, config, in_dim, metadata)
+    return SeamModel(network, features, config, in_dim, metadata, familiarity)
 
 
 def load_inference_model(model_dir: str | Path, backend: str = "auto") -> SeamModel:
@@ -77,7 +78,7 @@ def as_numpy(model: SeamModel) -> SeamModel:
         return model
     state = {k: v.detach().cpu().numpy().copy() for k, v in model.network.state_dict().items()}
     return SeamModel(NumpySeamNetwork(state, model.config, model.in_dim), model.features, model.config,
-                     model.in_dim, dict(model.metadata))
+                     model.in_dim, dict(model.metadata), model.familiarity)
 
 
 def as_torch(model: SeamModel) -> SeamModel:
@@ -93,7 +94,7 @@ def as_torch(model: SeamModel) -> SeamModel:
     network = SeamNetwork(model.in_dim, model.config)
     network.load_state_dict(state, strict=True)
     network.eval()
-    return SeamModel(network, model.features, model.config, model.in_dim, dict(model.metadata))
+    return SeamModel(network, model.features, model.config, model.in_dim, dict(model.metadata), model.familiarity)
 
 
 __all__ = ["as_numpy", "as_torch", "is_numpy_model", "load_inference_model", "load_numpy_model"]

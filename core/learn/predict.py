@@ -106,17 +106,39 @@ def order_seeds(model_config, orders: int) -> list[tuple[int, bool]]:
     return [(model_config.dual_seed + i // 2, bool(i % 2)) for i in range(int(orders))]
 
 
-def _node_probabilities(model, graph: PreparedGraph) -> np.ndarray:
+def _node_probabilities(model, graph: PreparedGraph, embed: bool = False):
+    """``(N,)`` probabilities, and with ``embed`` also the ``(N, hidden)`` last-layer embeddings (None when the
+    architecture has no numpy network)."""
     from core.learn.models.numpy_network import NumpySeamNetwork
 
     if isinstance(model.network, NumpySeamNetwork):
-        return model.network.probabilities(graph.x, graph.operators())
+        if not embed:
+            return model.network.probabilities(graph.x, graph.operators())
+        h = model.network.hidden(graph.x, graph.operators())
+        return model.network.probabilities_from_hidden(h), h
     x, edge_index, _ = graph.torch()
-    return node_probabilities(model.network, x, edge_index)
+    p = node_probabilities(model.network, x, edge_index)
+    if not embed:
+        return p
+    from core.learn.infer import as_numpy
+
+    try:
+        return p, as_numpy(model).network.hidden(graph.x, graph.operators())
+    except ValueError:
+        return p, None
 
 
 def predict(mesh: Mesh, model, threads: int | None = None, orders: int = 1) -> np.ndarray:
-    """``(E,)`` float32 seam probabilities over ``mesh``'s canonical edges.
+    """``(E,)`` float32 seam probabilities over ``mesh``'s canonical edges (:func:`predict_with_embeddings`
+    without the embeddings)."""
+    return predict_with_embeddings(mesh, model, threads, orders, embed=False)[0]
+
+
+def predict_with_embeddings(mesh: Mesh, model, threads: int | None = None, orders: int = 1,
+                            embed: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """``(probabilities (E,) float32, embeddings (E, hidden) float32 or None)`` over ``mesh``'s canonical edges: the
+    embeddings are the last graph layer's output in the first endpoint order (``core.learn.familiarity``), from
+    the same forward pass for a numpy network; None without ``embed`` or for an architecture without one.
 
     ``threads``: for a torch network, torch's intra-op threads for this call (default: leave torch's setting as it
     is); for a numpy network, numpy's OpenBLAS threads for this call (default :data:`NUMPY_THREADS`). ``orders``:
@@ -139,14 +161,19 @@ def predict(mesh: Mesh, model, threads: int | None = None, orders: int = 1) -> n
             previous = torch.get_num_threads()
             torch.set_num_threads(threads)
     try:
-        out = None
+        out = emb = None
         with limit:
-            for seed, reverse in seeds:
+            for i, (seed, reverse) in enumerate(seeds):
                 graph = prepared_graph(mesh, model.features, model.config, seed=seed, cache=len(seeds) == 1,
                                        reverse=reverse)
-                p = edge_values(graph.dual, _node_probabilities(model, graph)).astype(np.float64)
+                if embed and i == 0:
+                    node_p, node_h = _node_probabilities(model, graph, embed=True)
+                    emb = None if node_h is None else edge_values(graph.dual, node_h)
+                else:
+                    node_p = _node_probabilities(model, graph)
+                p = edge_values(graph.dual, node_p).astype(np.float64)
                 out = p if out is None else out + p
-        return (out / len(seeds)).astype(np.float32)
+        return (out / len(seeds)).astype(np.float32), emb
     finally:
         if torch is not None:
             torch.set_num_threads(previous)

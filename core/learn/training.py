@@ -331,6 +331,10 @@ def _record_run(model: SeamModel, result: TrainResult, config: TrainConfig, trai
         if POSTPROCESS_KEY in initial.metadata:  # the same network: its tuned post-processing is where to start
             model.metadata[POSTPROCESS_KEY] = {**copy.deepcopy(initial.metadata[POSTPROCESS_KEY]),
                                                "inherited": True}
+    if result.best_epoch >= 0:
+        from core.learn.familiarity import build
+
+        model.familiarity = build([m for m, _ in list(train_set) + list(val_set)], model)
 
 
 def predicted_seams(mesh, model: SeamModel, threshold: float = 0.5) -> np.ndarray:

@@ -136,6 +136,7 @@ class _Filtration:
         self.filled: dict[int, int] = {}
         self.on_seam: set[int] = set()
         self.blocked: set[int] = set()  # kept without seams: their path to the kept set was refused
+        self.sure = False  # the arriving edge is probable enough to close a small shell (keep_small_above)
 
     # -- paths and seams --------------------------------------------------------------------------------
     def path_to_kept(self, v: int) -> list[int]:
@@ -154,7 +155,7 @@ class _Filtration:
         if not batch:
             return True
         edges = self.edges
-        if self.min_faces > 1:
+        if self.min_faces > 1 and not self.sure:
             overlay: dict[int, int] = {}
 
             def root(x):
@@ -326,14 +327,17 @@ class _Filtration:
         self.comp_anchor.pop(other, None)
 
 def nested_seams(mesh: Mesh, probabilities: np.ndarray, candidates: np.ndarray, distance: int = 3,
-                 min_shell_faces: int = 0) -> np.ndarray:
+                 min_shell_faces: int = 0, keep_small_above: float = 1.01) -> np.ndarray:
     """Seams ``(E,)`` bool from ``candidates`` ``(E,)`` bool (the edges at or above the threshold), nested in the
     threshold (see the module doc). ``probabilities`` ``(E,)`` give the arrival order (highest first, ties by
-    edge id)."""
+    edge id). An arriving edge of probability at least ``keep_small_above`` is never refused for the small-shell
+    rule (every seam before it is at least as probable, so the loop it closes is too); the nesting holds, since
+    the decision depends only on the edge's own probability and the seams before it."""
     candidates = check_edge_array(mesh, candidates, "candidates").astype(bool)
     p = check_edge_array(mesh, probabilities, "probabilities").astype(np.float64)
     ce = np.flatnonzero(candidates & polygon_topology(mesh).eligible)
     state = _Filtration(mesh, distance, min_shell_faces)
     for e in ce[np.lexsort((ce, -p[ce]))].tolist():
+        state.sure = p[e] >= keep_small_above
         state.arrive(e)
     return state.seams

@@ -43,6 +43,15 @@ class PostprocessParams:
         gap_min_probability: a gap is closed only when the geometric mean probability of its edges is at least
             this.
         max_spur: the seam-ends stage removes stubs of at most this many edges (0 = off).
+        scale_faces: the sizes above (``skeleton_distance``, ``max_gap``, ``max_spur`` in edges,
+            ``min_shell_faces`` in faces) are meant for a mesh of this many faces; a mesh of ``F`` faces gets the
+            lengths times ``sqrt(F / scale_faces)`` (its edges are that much shorter than on a mesh of
+            ``scale_faces`` faces over the same surface) and the face count times ``F / scale_faces``, rounded,
+            and at least 1 where the setting is (:meth:`for_mesh`). 0: the sizes are used as they are.
+        keep_small_above: a seam edge that would cut off a shell smaller than ``min_shell_faces`` is kept anyway
+            when its probability is at least this (nested sweep only; edges arrive from the most probable down, so
+            the whole loop closing that shell is at least this probable): an island the model is sure of is the
+            artist's (a fingernail, an eyelid), not noise. Above 1: never.
     """
 
     threshold: float = 0.5
@@ -56,6 +65,8 @@ class PostprocessParams:
     gap_min_probability: float = 0.05
     max_spur: int = 2
     spur_max_probability: float = 0.95
+    scale_faces: int = 0
+    keep_small_above: float = 1.01
 
     def __post_init__(self):
         if not (0.0 <= float(self.threshold) <= 1.0):
@@ -68,6 +79,23 @@ class PostprocessParams:
             raise GraphSeamError(f"gap_min_probability must be in (0, 1], got {self.gap_min_probability}")
         if not (0.0 < float(self.dst_min_weight) <= 1.0):
             raise GraphSeamError(f"dst_min_weight must be in (0, 1], got {self.dst_min_weight}")
+        if int(self.scale_faces) < 0:
+            raise GraphSeamError(f"scale_faces must be >= 0, got {self.scale_faces}")
+
+    def for_mesh(self, mesh: Mesh) -> "PostprocessParams":
+        """These settings with the sizes scaled to ``mesh``'s face count (see ``scale_faces``); unchanged when
+        ``scale_faces`` is 0."""
+        if not self.scale_faces:
+            return self
+        ratio = mesh.n_faces / float(self.scale_faces)
+
+        def scaled(value: int, factor: float) -> int:
+            return max(1, int(round(value * factor))) if value > 0 else 0
+
+        return replace(self, scale_faces=0, skeleton_distance=scaled(self.skeleton_distance, ratio ** 0.5),
+                       max_gap=scaled(self.max_gap, ratio ** 0.5), max_spur=scaled(self.max_spur, ratio ** 0.5),
+                       min_shell_faces=scaled(self.min_shell_faces, ratio) if self.min_shell_faces > 1
+                       else self.min_shell_faces)
 
     @property
     def seam_ends(self) -> bool:
@@ -169,8 +197,9 @@ def postprocess_steps(mesh: Mesh, probabilities, params: PostprocessParams = Pos
 
     With ``params.nested`` the skeleton and the merge are one sweep (:func:`core.seams.nested.nested_seams`);
     ``skeleton`` is then that sweep without the small-shell rule, and ``merge`` the sweep with it, so ``merge``
-    need not be a subset of ``skeleton``."""
+    need not be a subset of ``skeleton``. Sizes are scaled to the mesh first (:meth:`PostprocessParams.for_mesh`)."""
     p = check_probabilities(mesh, probabilities)
+    params = params.for_mesh(mesh)
     candidates = (p >= params.threshold) & seam_eligible(mesh)
     yield "threshold", candidates
     skeleton = None
@@ -204,6 +233,7 @@ def postprocess_stages(mesh: Mesh, probabilities, params: PostprocessParams = Po
 def pre_dst_seams(mesh: Mesh, probabilities, params: PostprocessParams = PostprocessParams()) -> np.ndarray:
     """The seams before DST (threshold, skeleton, small shells) without the intermediate stages."""
     p = check_probabilities(mesh, probabilities)
+    params = params.for_mesh(mesh)
     return _merged(mesh, p, threshold_seams(mesh, p, params.threshold), params)
 
 
@@ -211,6 +241,7 @@ def ends_seams(mesh: Mesh, probabilities, seams: np.ndarray,
                params: PostprocessParams = PostprocessParams()) -> np.ndarray:
     """The seam-ends stage (``core.seams.ends``: close short gaps, prune stubs) with ``params``' settings."""
     p = check_probabilities(mesh, probabilities)
+    params = params.for_mesh(mesh)
     return clean_seam_ends(mesh, p, seams, seam_eligible(mesh), max_gap=int(params.max_gap),
                            min_probability=float(params.gap_min_probability), max_spur=int(params.max_spur),
                            spur_max_probability=float(params.spur_max_probability),
@@ -229,7 +260,7 @@ def _merged(mesh: Mesh, p: np.ndarray, candidates: np.ndarray, params: Postproce
     (``skeleton`` when the caller already has it)."""
     d, m = int(params.skeleton_distance), int(params.min_shell_faces)
     if params.nested:
-        return nested_seams(mesh, p, candidates, d, m)
+        return nested_seams(mesh, p, candidates, d, m, float(params.keep_small_above))
     if skeleton is None:
         skeleton = _skeleton(mesh, p, candidates, params)
     return merge_small_shells(mesh, skeleton, m, p)

@@ -23,7 +23,7 @@ from core.uv.disc_cuts import relief_cuts
 from core.uv.distortion_cuts import (DISTORTION_ROUNDS, MAX_DISTORTION, MAX_PATHS, DistortionBound, distortion_paths,
                                      shell_excess, split_in_two)
 from core.uv.flatten import flatten
-from core.uv.rescue import rescue
+from core.uv.rescue import rescue, xatlas_chart_cuts
 from core.uv.shell_maps import METHOD_SLIM, carry_result, degenerate_faces, folded_shells
 from core.uv.slim import SLIM_ITERATIONS, SLIM_TOLERANCE, refine
 from core.uv.unwrap_report import REPORT_KEYS, UnwrapResult, finish
@@ -250,6 +250,7 @@ def unwrap(mesh: Mesh, seams: np.ndarray, options: UnwrapOptions = UnwrapOptions
     work.flatten()
     _relieve_folds(work)
     _bound_distortion(work, probabilities)
+    _charts_over_bound(work)
     t = time.perf_counter()
     work.cut, work.cut_seams, work.fr, more, rescued = rescue(mesh, work.cut, work.cut_seams, work.fr, options)
     work.record("fallback", more)
@@ -337,3 +338,22 @@ def _bound_distortion(work: _Work, probabilities: np.ndarray | None) -> None:
         # The rounds stop SLIM early (ROUND_TOLERANCE); the re-cut shells now get SLIM to the full tolerance,
         # from where they are.
         work.refine(np.unique(work.cut.shell_of_face[work.touched]))
+
+
+def _charts_over_bound(work: _Work) -> None:
+    """A shell still over the bound once the rounds of distortion cuts end is cut into xatlas' charts of that shell
+    alone (charts xatlas grows to stay nearly developable) and flattened again; not when the rounds stopped on
+    their budget, or when those shells alone exceed it (a huge map keeps the trade-off the budget sets)."""
+    bound = work.options.bound
+    if bound is None or "distortion budget reached" in work.rounds:
+        return
+    exceeds, _, _ = shell_excess(work.cut, work.fr.uv, bound)
+    shells = np.flatnonzero(exceeds)
+    faces = int(np.isin(work.cut.shell_of_face, shells).sum())
+    if not len(shells) or (work.options.distortion_work is not None and faces > work.options.distortion_work):
+        return
+    t = time.perf_counter()
+    more = np.unique(np.concatenate([xatlas_chart_cuts(work.cut, int(s)) for s in shells.tolist()]))
+    work.seconds["cut"] += time.perf_counter() - t
+    if work.cut_more("distortion charts", more, shells):
+        work.rounds["distortion charts"] = int(len(shells))

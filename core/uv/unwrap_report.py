@@ -31,9 +31,11 @@ CUT_REASONS = {
     "relief": "slit shells that still folded from their boundary to their farthest point",
     "distortion": "shells exceeded the distortion bound: cut from their boundary to their most stretched vertex, "
                   "in {rounds} rounds",
+    "distortion charts": "{rounds} shells still over the distortion bound after the rounds of distortion cuts: cut "
+                         "into xatlas' charts of each shell alone",
     "fallback": "cut shells that no solver could flatten into xatlas charts or single triangles",
 }
-CUT_ORDER = ("degenerate", "disc", "relief", "distortion", "fallback")
+CUT_ORDER = ("degenerate", "disc", "relief", "distortion", "distortion charts", "fallback")
 
 
 @dataclass(frozen=True, eq=False)

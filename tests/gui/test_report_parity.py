@@ -28,9 +28,10 @@ def test_cli_and_app_write_identical_reports_and_seams(tmp_path):
     mesh = pipeline.load_mesh(mesh_path)
     model = pipeline.load_model(BUNDLED)
     settings = pipeline.SeamSettings(**(pipeline.model_settings(model) or {}))
-    probabilities, _ = pipeline.predict_job(None, mesh, model)
+    probabilities, _, (found, _) = pipeline.predict_job(None, mesh, model)
     app_report = pipeline.report_job(None, mesh, ("prediction", probabilities), settings, str(tmp_path / "app.json"),
-                                     pipeline.initial_labels(mesh))
+                                     pipeline.initial_labels(mesh), found)
+    assert "familiarity" in cli_report
     assert json.loads((tmp_path / "app.json").read_text()) == app_report
     assert without_timings(app_report) == without_timings(cli_report)
     assert "against_labels" in cli_report and cli_report["postprocess"] == settings.postprocess_params().to_dict()

@@ -36,6 +36,8 @@ class SeamModel:
         config: the :class:`~core.learn.config.ModelConfig` it was built from.
         in_dim: input width (checked against the features when loading).
         metadata: free-form JSON-serializable facts (training data, metrics, date).
+        familiarity: the :class:`~core.learn.familiarity.Familiarity` reference of its training meshes (saved
+            with it), or None.
     """
 
     network: object
@@ -43,6 +45,7 @@ class SeamModel:
     config: object
     in_dim: int
     metadata: dict = field(default_factory=dict)
+    familiarity: object = None
 
 
 def build_model(features, config, metadata: dict | None = None) -> SeamModel:

@@ -191,19 +191,28 @@ class NumpySeamNetwork:
         """The ``state_dict`` this network was built from (``SeamNetwork.load_state_dict`` takes it as tensors)."""
         return dict(self._state)
 
-    def logits(self, x: np.ndarray, ops: GraphOperators) -> np.ndarray:
-        """``(N, 2)`` float32 logits of the dual nodes with inputs ``x`` ``(N, in_dim)`` on the graph of ``ops``."""
+    def hidden(self, x: np.ndarray, ops: GraphOperators) -> np.ndarray:
+        """``(N, hidden)`` float32 output of the last graph layer (what the output layer reads) of the dual nodes
+        with inputs ``x`` ``(N, in_dim)`` on the graph of ``ops``."""
         h = np.maximum(_linear(np.asarray(x, dtype=np.float32), self.ends, "input"), 0)
         for p in self.layers:
             z = _conv(self.arch, h, p, ops)
             np.maximum(z, 0, out=z)
             z += h
             h = z
-        return _linear(h, self.ends, "output")
+        return h
+
+    def logits(self, x: np.ndarray, ops: GraphOperators) -> np.ndarray:
+        """``(N, 2)`` float32 logits of the dual nodes with inputs ``x`` ``(N, in_dim)`` on the graph of ``ops``."""
+        return _linear(self.hidden(x, ops), self.ends, "output")
 
     def probabilities(self, x: np.ndarray, ops: GraphOperators) -> np.ndarray:
         """``(N,)`` float32 seam probability of each node: the softmax of the two logits, second class."""
-        logits = self.logits(x, ops).astype(np.float64)
+        return self.probabilities_from_hidden(self.hidden(x, ops))
+
+    def probabilities_from_hidden(self, h: np.ndarray) -> np.ndarray:
+        """:meth:`probabilities` from the output of :meth:`hidden`."""
+        logits = _linear(h, self.ends, "output").astype(np.float64)
         # softmax's seam column, 1 / (1 + e^(l0 - l1)), without overflow for confident edges
         return np.exp(-np.logaddexp(0.0, logits[:, 0] - logits[:, 1])).astype(np.float32)
 

@@ -161,3 +161,19 @@ def test_a_refused_branch_does_not_stop_the_other_branches():
     kept = set(np.unique(g.edges[seams]).tolist())
     assert {2 * (n + 1) + 4, 3 * (n + 1) + 4} <= kept  # the (2,4)-(3,4) branch is connected
     assert np.bincount(shell_labels(g, seams)[1]).min() >= 5
+
+
+def test_a_small_shell_the_model_is_sure_of_is_kept():
+    cube = uv_cube(4)
+    cand = cube.uv_seams.copy()
+    cand[quad_ring(cube)] = True
+    cand &= seam_eligible(cube)
+    for ring_p, kept_extra in ((0.95, 1), (0.6, 0)):
+        p = np.where(cube.uv_seams, 0.9, ring_p) * cand  # the ring's edges off the cube's seams: ring_p
+        seams = nested_seams(cube, p, cand, distance=3, min_shell_faces=3, keep_small_above=0.8)
+        assert shell_labels(cube, seams)[0] == shell_labels(cube, cube.uv_seams)[0] + kept_extra
+    # Still nested in the threshold: the decision depends only on the edge's own probability.
+    p = np.where(cube.uv_seams, 0.9, 0.85) * cand
+    sweep = [nested_seams(cube, p, (p >= t) & seam_eligible(cube), 3, 3, 0.8) for t in THRESHOLDS]
+    for hi, lo in zip(sweep, sweep[1:]):
+        assert not (hi & ~lo).any()

@@ -105,3 +105,28 @@ def test_seam_ends_switch_keeps_set_sizes_and_restores_defaults():
     assert on == PostprocessParams() and on.seam_ends
     wide = PostprocessParams(max_gap=4, max_spur=0).with_seam_ends(True)
     assert (wide.max_gap, wide.max_spur) == (4, PostprocessParams().max_spur)
+
+
+def test_sizes_scale_with_the_face_count():
+    from types import SimpleNamespace
+
+    base = PostprocessParams(skeleton_distance=3, max_gap=2, max_spur=2, min_shell_faces=25, scale_faces=10000)
+    big = base.for_mesh(SimpleNamespace(n_faces=40000))  # edges half as long: lengths x2, face counts x4
+    assert (big.skeleton_distance, big.max_gap, big.max_spur, big.min_shell_faces, big.scale_faces) == (6, 4, 4,
+                                                                                                          100, 0)
+    small = base.for_mesh(SimpleNamespace(n_faces=100))
+    # Never below one edge or face where the setting is on; off stays off.
+    assert (small.skeleton_distance, small.max_gap, small.min_shell_faces) == (1, 1, 1)
+    off = PostprocessParams(skeleton_distance=0, max_gap=0, scale_faces=10000).for_mesh(SimpleNamespace(n_faces=100))
+    assert off.skeleton_distance == 0 and off.max_gap == 0
+    assert PostprocessParams().for_mesh(SimpleNamespace(n_faces=100)) == PostprocessParams()  # 0: as given
+    assert PostprocessParams.from_dict(base.to_dict()) == base
+    with pytest.raises(GraphSeamError):
+        PostprocessParams(scale_faces=-1)
+
+
+def test_scaled_sizes_are_what_the_stages_use(mh_body):
+    rng = np.random.default_rng(0)
+    p = np.clip(mh_body.uv_seams * 0.8 + 0.3 * rng.random(mh_body.n_edges), 0, 1)
+    scaled = PostprocessParams(scale_faces=mh_body.n_faces // 4, max_gap=2, min_shell_faces=10)
+    assert np.array_equal(postprocess(mh_body, p, scaled), postprocess(mh_body, p, scaled.for_mesh(mh_body)))

@@ -227,6 +227,18 @@ def test_distortion_bound_adds_cuts_and_can_be_turned_off():
     assert "distortion" not in prev.added_cuts and prev.report["max_distortion"] is None
 
 
+def test_a_shell_the_rounds_leave_over_the_bound_is_cut_into_xatlas_charts():
+    s = trimesh.creation.icosphere(3)
+    m = Mesh(s.vertices, s.faces, name="sphere")
+    r = unwrap(m, np.zeros(m.n_edges, bool), UnwrapOptions(max_distortion=0.05, distortion_rounds=1))
+    valid(m, r)
+    assert len(r.added_cuts["distortion charts"]) > 0  # one round of slits does not bring a sphere to 0.05
+    assert r.report["shells_over_bound"] == 0
+    assert r.report["area_distortion"] <= 0.05 and r.report["angle_distortion"] <= 0.1
+    entry = next(c for c in r.report["added_cuts"] if c["kind"] == "distortion charts")
+    assert "xatlas" in entry["reason"] and entry["edges"] == len(r.added_cuts["distortion charts"])
+
+
 def test_distortion_cuts_prefer_likely_seams():
     s = trimesh.creation.icosphere(3)
     m = Mesh(s.vertices, s.faces, name="sphere")

@@ -1,0 +1,67 @@
+"""The model-confidence panel: how like the style set the open mesh is, and the regions where a correction
+would teach the model most (``core.learn.familiarity``), stepped through with Previous / Next (the 3D view frames
+each one and draws its edges in the teaching colour)."""
+
+from __future__ import annotations
+
+from PySide6 import QtWidgets
+
+WARNING_STYLE = "QLabel { color: #1a1a1a; background: #ffd54f; padding: 4px; border-radius: 3px; }"
+
+
+class TeachingPanel(QtWidgets.QWidget):
+    def __init__(self, document, parent=None):
+        super().__init__(parent)
+        self.doc = document
+        layout = QtWidgets.QVBoxLayout(self)
+        self.summary = QtWidgets.QLabel("no prediction yet")
+        self.summary.setObjectName("familiarity_summary")
+        self.summary.setWordWrap(True)
+        layout.addWidget(self.summary)
+        row = QtWidgets.QHBoxLayout()
+        self.previous_button = QtWidgets.QPushButton("< Previous")
+        self.next_button = QtWidgets.QPushButton("Next >")
+        self.next_button.setObjectName("teach_next")
+        for b in (self.previous_button, self.next_button):
+            b.setToolTip("Step through the regions where correcting the seams would teach the model most "
+                         "(uncertain predictions, or geometry unlike the style set)")
+            row.addWidget(b)
+        layout.addLayout(row)
+        self.where = QtWidgets.QLabel("")
+        self.where.setObjectName("teach_where")
+        self.where.setWordWrap(True)
+        layout.addWidget(self.where)
+        self.previous_button.clicked.connect(lambda: self.doc.step_teaching(-1))
+        self.next_button.clicked.connect(lambda: self.doc.step_teaching(1))
+        document.familiarity_changed.connect(self.refresh)
+        document.teach_changed.connect(self.on_region)
+        self.refresh()
+
+    def refresh(self) -> None:
+        found = self.doc.familiarity
+        if found is None:
+            self.summary.setText("no prediction yet" if self.doc.model is None or self.doc.probabilities is None
+                                 else "the model carries no familiarity reference")
+            self.summary.setStyleSheet("")
+        else:
+            self.summary.setText(_summary_text(found))
+            self.summary.setStyleSheet(WARNING_STYLE if found.flagged else "")
+        n = len(self.doc.teaching_regions)
+        for b in (self.previous_button, self.next_button):
+            b.setEnabled(n > 0)
+        self.where.setText(f"{n} region(s) to check" if n else ("" if found is None else "nothing uncertain"))
+
+    def on_region(self, index: int) -> None:
+        regions = self.doc.teaching_regions
+        if 0 <= index < len(regions):
+            self.where.setText(f"region {index + 1} of {len(regions)}: {len(regions[index].edges)} edges")
+        else:
+            self.refresh()
+
+
+def _summary_text(found) -> str:
+    text = (f"Confidence {found.confidence:.0%}: {found.unfamiliar:.1%} of edges unlike the style set, "
+            f"{found.uncertain:.1%} uncertain.")
+    if found.flagged:
+        text += " This mesh is unlike the style set: correct a few seams and retrain."
+    return text
