@@ -86,6 +86,11 @@ class ControlsPanel(QtWidgets.QWidget):
         form.addRow("threshold", self.threshold)
         form.addRow("skeleton distance", self.skeleton)
         form.addRow("min shell faces", self.min_shell)
+        self.scale_note = QtWidgets.QLabel("")
+        self.scale_note.setObjectName("scale_note")
+        self.scale_note.setWordWrap(True)
+        self.scale_note.setStyleSheet("QLabel { color: #8a8a8a; }")
+        form.addRow(self.scale_note)
         form.addRow(self.dst)
         form.addRow(self.ends)
         form.addRow(self.shells)
@@ -128,6 +133,19 @@ class ControlsPanel(QtWidgets.QWidget):
                                (self.metric, lambda: self.metric.setCurrentText(tools.brush_metric))):
             with QtCore.QSignalBlocker(widget):
                 setter()
+        self.scale_note.setText(scale_note(s.postprocess_params(), self.doc.mesh))
+
+
+def scale_note(params, mesh) -> str:
+    """What the size settings mean on ``mesh`` when the settings scale with the face count (``scale_faces``)."""
+    if not params.scale_faces:
+        return ""
+    text = f"sizes are for {params.scale_faces:,} faces"
+    if mesh is not None:
+        here = params.for_mesh(mesh)
+        text += (f"; on this mesh ({mesh.n_faces:,} faces): skeleton {here.skeleton_distance}, min shell "
+                 f"{here.min_shell_faces} faces, gaps up to {here.max_gap} edges")
+    return text
 
 
 STAT_ROWS = (("shells", "shells", "{:d}"), ("seam_edges", "seam edges", "{:d}"),

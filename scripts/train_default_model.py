@@ -176,6 +176,9 @@ def finish(model, data: dict, log=say):
     val = tuning_meshes(data)
     tuned = pp_tuning.tune(val, [predict(m, model) for m, _ in val], base=TUNE_BASE, **TUNE_GRID,
                            progress=lambda e: log(f"tuning: grid point {e.done} of {e.total}"))
+    log(f"labels: {tuned.labelled}")
+    for key, figures in tuned.figures.items():
+        log(f"{key}: {figures}")
     if tuned.params is not None:
         pp_tuning.carry(model, tuned.params, tuned.evidence())
         log(f"post-processing chosen on {len(val)} validation meshes in {time.perf_counter() - t:.0f} s: "

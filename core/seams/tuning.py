@@ -5,8 +5,8 @@ a sharp one loses true seam edges to it (distance 0 is right; docs/postprocess.m
 of :class:`~core.seams.postprocess.PostprocessParams` (threshold x skeleton distance x seam-ends stage on/off x DST
 keeping or re-routing the seams) over labelled meshes, unwraps every result the way the experiments do
 (``quality="final"``, not packed), and picks the setting with the lowest mean area distortion among those whose
-mean shell count is within ``shell_tolerance`` of the labels' and that leave no shell below the minimum size: the
-issue's post-processing targets, measured on meshes the user holds out.
+mean shell count is within ``shell_tolerance`` of the labels' and that leave no more shells below the minimum size
+than the labels do: the issue's post-processing targets, measured on meshes the user holds out.
 
 The chosen settings travel with the model (:func:`carry`, in its metadata under ``"postprocess"``) so that
 ``graphseam unwrap --model`` and the app start from them; :func:`carried_params` reads them back (``None`` for a
@@ -91,21 +91,30 @@ def sweep(pairs, probabilities, thresholds=THRESHOLDS, distances=DISTANCES, dst_
     out = {}
     for i, point in enumerate(points):
         params = grid_params(*point, base=base)
-        out[grid_key(params)] = mean_figures([uv_figures(m, postprocess(m, p, params), params.min_shell_faces)
+        out[grid_key(params)] = mean_figures([uv_figures(m, postprocess(m, p, params),
+                                                         params.for_mesh(m).min_shell_faces)
                                               for (m, _), p in zip(pairs, probabilities)])
         report(progress, "tune", i + 1, len(points))
     return out
 
 
-def labelled_figures(pairs, min_shell_faces: int = PostprocessParams().min_shell_faces) -> dict:
-    """The labels' own seams through the same unwrap, averaged over the meshes: what :func:`choose` compares to."""
-    return mean_figures([uv_figures(m, s, min_shell_faces) for m, s in pairs])
+def labelled_figures(pairs, min_shell_faces: int | PostprocessParams = PostprocessParams().min_shell_faces) -> dict:
+    """The labels' own seams through the same unwrap, averaged over the meshes: what :func:`choose` compares to.
+    ``min_shell_faces``: the size below which a shell is small, or settings whose (scaled) size it is."""
+    def size(mesh) -> int:
+        if isinstance(min_shell_faces, PostprocessParams):
+            return min_shell_faces.for_mesh(mesh).min_shell_faces
+        return int(min_shell_faces)
+
+    return mean_figures([uv_figures(m, s, size(m)) for m, s in pairs])
 
 
 def choose(figures: dict[str, dict], labelled: dict, shell_tolerance: float = 0.2) -> str | None:
     """The grid key with the lowest area distortion among those whose shell count is within ``shell_tolerance``
-    (a fraction) of ``labelled``'s and that leave no shell below the minimum; None when none qualifies."""
-    ok = {k: f for k, f in figures.items() if f["small_shells"] == 0
+    (a fraction) of ``labelled``'s and that leave no more shells below the minimum than the labels themselves
+    have (an artist's own islands, a fingernail, are not noise); None when none qualifies."""
+    allowed = int(labelled.get("small_shells", 0))
+    ok = {k: f for k, f in figures.items() if f["small_shells"] <= allowed
           and abs(f["shells"] - labelled["shells"]) <= shell_tolerance * labelled["shells"]}
     return min(ok, key=lambda k: ok[k]["area_distortion"]) if ok else None
 
@@ -143,7 +152,7 @@ def tune(pairs, probabilities, base: PostprocessParams = PostprocessParams(), sh
         if np.shape(p) != (mesh.n_edges,):
             raise GraphSeamError(f"{mesh.name}: {np.shape(p)} probabilities for {mesh.n_edges} edges")
     figures = sweep(pairs, probabilities, base=base, progress=progress, **grid)
-    labelled = labelled_figures(pairs, base.min_shell_faces)
+    labelled = labelled_figures(pairs, base)
     key = choose(figures, labelled, shell_tolerance)
     return TuneResult(None if key is None else params_from_key(key, base), figures, labelled,
                       [m.name for m, _ in pairs])

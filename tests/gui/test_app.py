@@ -347,3 +347,14 @@ def test_a_model_with_tuned_settings_moves_the_controls_to_them(window, tiny_mod
     assert doc.open_model(tiny_model_dir)  # carries no settings: the controls stay
     assert doc.wait_idle(60000)
     assert doc.settings == before
+
+
+def test_the_controls_say_what_scaled_sizes_mean_on_this_mesh():
+    from types import SimpleNamespace
+
+    from core.seams.postprocess import PostprocessParams
+    from graphseam_gui.controls import scale_note
+
+    assert scale_note(PostprocessParams(), SimpleNamespace(n_faces=40000)) == ""
+    text = scale_note(PostprocessParams(scale_faces=10000, min_shell_faces=25, max_gap=3), SimpleNamespace(n_faces=40000))
+    assert "10,000 faces" in text and "min shell 100 faces" in text and "gaps up to 6 edges" in text
