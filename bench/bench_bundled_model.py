@@ -31,6 +31,7 @@ from core.learn.infer import load_inference_model
 from core.learn.metrics import tolerant_f1
 from core.mesh import shell_labels
 from core.resources import bundled_model_dir
+from core.seams.tuning import params_for
 from core.uv.unwrap import UnwrapOptions
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -46,7 +47,7 @@ def files(family: str) -> list[Path]:
 
 def measure(model, mesh) -> dict:
     t = time.perf_counter()
-    result = pipeline.run(mesh, model=model, options=UnwrapOptions(quality="preview"))
+    result = pipeline.run(mesh, model=model, params=params_for(model), options=UnwrapOptions(quality="preview"))
     seconds = time.perf_counter() - t
     labels = mesh.uv_seams
     report = result.report(labels=labels)

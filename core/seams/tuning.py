@@ -4,9 +4,10 @@ The best skeleton distance depends on the model: a model with wide, blurry seam 
 a sharp one loses true seam edges to it (distance 0 is right; docs/postprocess.md). :func:`tune` runs a small grid
 of :class:`~core.seams.postprocess.PostprocessParams` (threshold x skeleton distance x seam-ends stage on/off x DST
 keeping or re-routing the seams) over labelled meshes, unwraps every result the way the experiments do
-(``quality="final"``, not packed), and picks the setting with the lowest mean area distortion among those whose
-mean shell count is within ``shell_tolerance`` of the labels' and that leave no more shells below the minimum size
-than the labels do: the issue's post-processing targets, measured on meshes the user holds out.
+(``quality="final"``, not packed), and among the settings whose mean shell count is within ``shell_tolerance`` of
+the labels' and that leave no more shells below the minimum size than the labels do, picks the one within the
+tolerance on the most meshes, then the lowest mean area distortion: the issue's post-processing targets (the
+artist's shell count on every file), measured on meshes the user holds out.
 
 The chosen settings travel with the model (:func:`carry`, in its metadata under ``"postprocess"``) so that
 ``graphseam unwrap --model`` and the app start from them; :func:`carried_params` reads them back (``None`` for a
@@ -23,6 +24,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from core.errors import GraphSeamError
+from core.mesh import shell_labels
 from core.seams.postprocess import PostprocessParams, postprocess
 from core.progress import report
 from core.uv.unwrap import UnwrapOptions, unwrap
@@ -83,17 +85,19 @@ def mean_figures(rows: list[dict]) -> dict:
 
 def sweep(pairs, probabilities, thresholds=THRESHOLDS, distances=DISTANCES, dst_modes=tuple(DST_MODES),
           ends_modes=tuple(ENDS_MODES), base: PostprocessParams = PostprocessParams(),
-          progress=None) -> dict[str, dict]:
-    """``{grid key: mean figures over the meshes}`` for every grid point. ``pairs``: ``[(Mesh, (E,) bool labels)]``
-    (the labels are not used here; :func:`labelled_figures` measures them); ``probabilities``: one ``(E,)`` array
-    per mesh. ``progress`` (a ``core.progress`` callback) gets one ``"tune"`` event per grid point."""
+          progress=None, shell_tolerance: float = 0.2) -> dict[str, dict]:
+    """``{grid key: mean figures over the meshes}`` for every grid point, with ``meshes_within``: on how many
+    meshes the shell count is within ``shell_tolerance`` of the labels' own shells. ``pairs``:
+    ``[(Mesh, (E,) bool labels)]``; ``probabilities``: one ``(E,)`` array per mesh. ``progress`` (a ``core.progress`` callback) gets one ``"tune"`` event per grid point."""
     points = [(t, d, mode, ends) for t in thresholds for d in distances for ends in ends_modes for mode in dst_modes]
+    artist = [shell_labels(m, np.asarray(s, dtype=bool))[0] for m, s in pairs]
     out = {}
     for i, point in enumerate(points):
         params = grid_params(*point, base=base)
-        out[grid_key(params)] = mean_figures([uv_figures(m, postprocess(m, p, params),
-                                                         params.for_mesh(m).min_shell_faces)
-                                              for (m, _), p in zip(pairs, probabilities)])
+        rows = [uv_figures(m, postprocess(m, p, params), params.for_mesh(m).min_shell_faces)
+                for (m, _), p in zip(pairs, probabilities)]
+        out[grid_key(params)] = {**mean_figures(rows), "meshes_within": int(sum(
+            abs(r["shells"] - a) <= shell_tolerance * a for r, a in zip(rows, artist)))}
         report(progress, "tune", i + 1, len(points))
     return out
 
@@ -110,13 +114,14 @@ def labelled_figures(pairs, min_shell_faces: int | PostprocessParams = Postproce
 
 
 def choose(figures: dict[str, dict], labelled: dict, shell_tolerance: float = 0.2) -> str | None:
-    """The grid key with the lowest area distortion among those whose shell count is within ``shell_tolerance``
-    (a fraction) of ``labelled``'s and that leave no more shells below the minimum than the labels themselves
-    have (an artist's own islands, a fingernail, are not noise); None when none qualifies."""
+    """Among the grid keys whose mean shell count is within ``shell_tolerance`` (a fraction) of ``labelled``'s and
+    that leave no more shells below the minimum than the labels themselves have (an artist's own islands, a
+    fingernail, are not noise), the one within the tolerance on the most meshes (``meshes_within``: the target is
+    every file), then with the lowest area distortion; None when none qualifies."""
     allowed = int(labelled.get("small_shells", 0))
     ok = {k: f for k, f in figures.items() if f["small_shells"] <= allowed
           and abs(f["shells"] - labelled["shells"]) <= shell_tolerance * labelled["shells"]}
-    return min(ok, key=lambda k: ok[k]["area_distortion"]) if ok else None
+    return min(ok, key=lambda k: (-ok[k].get("meshes_within", 0), ok[k]["area_distortion"])) if ok else None
 
 
 @dataclass
@@ -151,7 +156,7 @@ def tune(pairs, probabilities, base: PostprocessParams = PostprocessParams(), sh
             raise GraphSeamError(f"{mesh.name}: has no seam labels; tuning compares against labelled seams")
         if np.shape(p) != (mesh.n_edges,):
             raise GraphSeamError(f"{mesh.name}: {np.shape(p)} probabilities for {mesh.n_edges} edges")
-    figures = sweep(pairs, probabilities, base=base, progress=progress, **grid)
+    figures = sweep(pairs, probabilities, base=base, progress=progress, shell_tolerance=shell_tolerance, **grid)
     labelled = labelled_figures(pairs, base)
     key = choose(figures, labelled, shell_tolerance)
     return TuneResult(None if key is None else params_from_key(key, base), figures, labelled,

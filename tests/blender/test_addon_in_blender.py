@@ -34,7 +34,7 @@ def _plan(tmp_path, addon_zip) -> dict:
         "meshes": [
             {"path": str(require_data(*QUADS)), "name": "female1605", "steps": [
                 {"op": "predict_seams", "settings": model},
-                {"op": "predict_seams", "settings": {"threshold": 0.6}, "edit_mode": True},
+                {"op": "predict_seams", "settings": {"threshold": 0.15}, "edit_mode": True},
                 {"op": "unwrap", "args": {"method": "GRAPHSEAM"}},
                 {"op": "unwrap", "args": {"method": "BLENDER"}}]},
             {"path": str(require_data(*NGONS)), "name": "spot_control", "steps": [
@@ -178,10 +178,10 @@ def test_blenders_seams_are_graphseams_seams_for_the_same_settings(blender_run, 
     tuned = params_for(model)
     assert first["sliders"] == [pytest.approx(tuned.threshold), tuned.skeleton_distance, tuned.min_shell_faces]
     if name == "female1605":
-        # Re-running with a new threshold (from edit mode) replaced the seams with the new ones.
+        # Re-running with a lower threshold (from edit mode) replaced the seams with the new ones.
         second = predicted[1][0]
         assert not second["use_model_settings"] and second["mode_after"] == "EDIT"
-        assert second["sliders"][0] == pytest.approx(0.6) and set(second["seams"]) != set(first["seams"])
+        assert second["sliders"][0] == pytest.approx(0.15) and set(second["seams"]) != set(first["seams"])
 
 
 def _expected_corner_uvs(raw, mesh, corner_uvs) -> tuple:

@@ -104,3 +104,14 @@ def test_carried_settings_travel_with_the_saved_model(tmp_path):
     loaded.metadata[pp_tuning.METADATA_KEY] = {"params": {"threshold": 2.0}}
     with pytest.raises(GraphSeamError, match="threshold"):
         pp_tuning.carried_params(loaded)
+
+
+def test_choose_prefers_the_setting_within_tolerance_on_the_most_meshes():
+    labelled = {"shells": 9.0, "small_shells": 1, "area_distortion": 0.09}
+    figures = {"a": {"shells": 8.6, "small_shells": 1, "area_distortion": 0.080, "meshes_within": 5},
+               "b": {"shells": 8.6, "small_shells": 0, "area_distortion": 0.085, "meshes_within": 8},
+               "c": {"shells": 8.6, "small_shells": 2, "area_distortion": 0.070, "meshes_within": 9},  # too many small
+               "d": {"shells": 6.0, "small_shells": 0, "area_distortion": 0.060, "meshes_within": 9}}  # mean off
+    assert pp_tuning.choose(figures, labelled) == "b"
+    figures["a"]["meshes_within"] = 8
+    assert pp_tuning.choose(figures, labelled) == "a"  # a tie: the lower distortion
