@@ -142,8 +142,9 @@ TUNE_BASE = PostprocessParams(scale_faces=10000, max_gap=3, gap_min_probability=
 """The post-processing fields the grid does not vary: sizes meant for a 10k-face body and scaled to each mesh
 (``PostprocessParams.scale_faces``), seam gaps of up to 3 such edges closed when their geometric mean probability
 is at least 0.01, and small shells the model is sure of (0.8) kept. Chosen on the 21 validation meshes of MH10000
-and MHMIX by their post-processed shell counts (20 of 21 within 20 % of the artist's, against 13 of 21 with the
-sizes in edges; docs/postprocess.md, "Sizes that scale with the mesh")."""
+and MHMIX by their post-processed shell counts, at the threshold and Steiner-tree mode the model carried then (0.3,
+keeping the seams): 20 of 21 within 20 % of the artist's, against 13 of 21 with the sizes in edges
+(docs/postprocess.md, "Sizes that scale with the mesh")."""
 
 
 def tuning_meshes(data: dict) -> list:
