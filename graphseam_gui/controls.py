@@ -133,7 +133,13 @@ class ControlsPanel(QtWidgets.QWidget):
                                (self.metric, lambda: self.metric.setCurrentText(tools.brush_metric))):
             with QtCore.QSignalBlocker(widget):
                 setter()
-        self.scale_note.setText(scale_note(s.postprocess_params(), self.doc.mesh))
+        # The label says only whether the sizes scale (it changes with the model, rarely); what they come to on the
+        # open mesh is its tooltip: a word-wrapped label whose text changes with every mesh relays out the dock.
+        params = s.postprocess_params()
+        note = scale_note(params, None)
+        if self.scale_note.text() != note:
+            self.scale_note.setText(note)
+        self.scale_note.setToolTip(scale_note(params, self.doc.mesh))
 
 
 def scale_note(params, mesh) -> str:

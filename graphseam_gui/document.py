@@ -206,9 +206,11 @@ class Document(QtCore.QObject):
         or None; no teaching region is chosen."""
         self.familiarity, regions = (None, []) if insight is None else insight
         self.teaching_regions = list(regions)
+        was = self.teach_index
         self.teach_index = -1
         self.familiarity_changed.emit()
-        self.teach_changed.emit(-1)
+        if was >= 0:  # a region was drawn: clear it (no render otherwise)
+            self.teach_changed.emit(-1)
 
     def step_teaching(self, step: int = 1) -> int:
         """Go to the next (``step`` 1) or previous (-1) teaching region, wrapping around; returns its index."""

@@ -4,7 +4,7 @@ each one and draws its edges in the teaching colour)."""
 
 from __future__ import annotations
 
-from PySide6 import QtWidgets
+from PySide6 import QtCore, QtWidgets
 
 WARNING_STYLE = "QLabel { color: #1a1a1a; background: #ffd54f; padding: 4px; border-radius: 3px; }"
 
@@ -33,23 +33,32 @@ class TeachingPanel(QtWidgets.QWidget):
         layout.addWidget(self.where)
         self.previous_button.clicked.connect(lambda: self.doc.step_teaching(-1))
         self.next_button.clicked.connect(lambda: self.doc.step_teaching(1))
-        document.familiarity_changed.connect(self.refresh)
+        # Deferred to its own turn of the event loop: the prediction's views render first, so relaying out the
+        # dock for the new text never adds to the same stall (bench/results/artist_loop.md).
+        document.familiarity_changed.connect(lambda: QtCore.QTimer.singleShot(0, self.refresh))
         document.teach_changed.connect(self.on_region)
         self.refresh()
 
     def refresh(self) -> None:
         found = self.doc.familiarity
         if found is None:
-            self.summary.setText("no prediction yet" if self.doc.model is None or self.doc.probabilities is None
-                                 else "the model carries no familiarity reference")
-            self.summary.setStyleSheet("")
+            text = ("no prediction yet" if self.doc.model is None or self.doc.probabilities is None
+                    else "the model carries no familiarity reference")
         else:
-            self.summary.setText(_summary_text(found))
-            self.summary.setStyleSheet(WARNING_STYLE if found.flagged else "")
+            text = _summary_text(found)
+        style = WARNING_STYLE if found is not None and found.flagged else ""
+        # Only what changed: a style sheet set again re-polishes the widget, tens of ms on the UI thread.
+        if self.summary.styleSheet() != style:
+            self.summary.setStyleSheet(style)
+        if self.summary.text() != text:
+            self.summary.setText(text)
         n = len(self.doc.teaching_regions)
         for b in (self.previous_button, self.next_button):
-            b.setEnabled(n > 0)
-        self.where.setText(f"{n} region(s) to check" if n else ("" if found is None else "nothing uncertain"))
+            if b.isEnabled() != (n > 0):
+                b.setEnabled(n > 0)
+        where = f"{n} region(s) to check" if n else ("" if found is None else "nothing uncertain")
+        if self.where.text() != where:
+            self.where.setText(where)
 
     def on_region(self, index: int) -> None:
         regions = self.doc.teaching_regions

@@ -188,9 +188,10 @@ class MeshView(PlotView):
             return
         regions = self.doc.teaching_regions
         if not 0 <= index < len(regions):
-            self.teach_poly.lines = NO_LINES
-            self.teach_poly.Modified()
-            self.request_render()
+            if self.teach_poly.n_lines:
+                self.teach_poly.lines = NO_LINES
+                self.teach_poly.Modified()
+                self.request_render()
             return
         region = regions[index]
         self.teach_poly.lines = lines_cells(self.doc.mesh.edges[region.edges])

@@ -3,6 +3,7 @@ regions where a correction would teach the model most."""
 
 import numpy as np
 import pytest
+from PySide6 import QtWidgets
 
 from core.learn import familiarity
 
@@ -46,6 +47,7 @@ def test_a_new_mesh_clears_the_regions_until_its_prediction(window):
     doc = window.doc
     window.teaching.next_button.click()
     doc.set_familiarity(None)
+    QtWidgets.QApplication.processEvents()  # the panel refreshes on the next turn of the event loop
     assert doc.teach_index == -1 and doc.teaching_regions == []
     assert len(window.view3d.teach_poly.lines) == 0
     assert not window.teaching.next_button.isEnabled()
