@@ -21,7 +21,6 @@ from bench.common import ROOT, machine_note, md_table, num, write_table
 from core.io import load_mesh
 from core.learn import familiarity
 from core.learn.metrics import confusion, rates
-from core.learn.predict import predict_with_embeddings
 
 VALIDATION = [("MH10000 validation", ROOT / "bench" / "data" / "mh10000" / "val"),
               ("MHMIX validation", ROOT / "bench" / "data" / "mhmix" / "val")]
@@ -47,8 +46,7 @@ def files() -> list:
 def one(label, path, group, family, model, threshold) -> dict:
     mesh = load_mesh(path, group=group)
     t = time.perf_counter()
-    p, emb = predict_with_embeddings(mesh, model)
-    found = familiarity.assess(mesh, model, p, threshold, emb)
+    p, found = familiarity.predict_and_assess(mesh, model, threshold)
     seconds = time.perf_counter() - t
     labels = mesh.uv_seams if mesh.has_uvs else None
     f1 = None if labels is None or not labels.any() else float(rates(confusion(labels, p >= threshold))["f1"])

@@ -114,18 +114,10 @@ def run(mesh: Mesh, *, model=None, probabilities=None, seams=None,
     stages: dict[str, np.ndarray] = {}
     familiarity = None
     if model is not None:
-        from core.learn.familiarity import assess
-        from core.learn.predict import predict_with_embeddings  # torch only for a model with a torch network
+        from core.learn.familiarity import predict_and_assess  # torch only for a model with a torch network
 
         report(progress, "predict", 0, 1)
-        t = time.perf_counter()
-        probabilities, embeddings = predict_with_embeddings(mesh, model, orders=orders,
-                                                            embed=model.familiarity is not None)
-        seconds["predict"] = time.perf_counter() - t
-        if embeddings is not None:
-            t = time.perf_counter()
-            familiarity = assess(mesh, model, probabilities, params.threshold, embeddings)
-            seconds["familiarity"] = time.perf_counter() - t
+        probabilities, familiarity = predict_and_assess(mesh, model, params.threshold, orders, seconds)
         report(progress, "predict", 1, 1)
         _check_cancel(cancel)
     if probabilities is not None:

@@ -116,16 +116,6 @@ def default_model_dir() -> Path | None:
     return DEFAULT_MODEL_DIR if DEFAULT_MODEL_DIR.is_dir() else None
 
 
-def predict(mesh: Mesh, model) -> np.ndarray:
-    """Seam probabilities ``(E,)`` float32 over ``mesh.edges``."""
-    from core.learn import predict as core_predict
-
-    probabilities = np.asarray(core_predict.predict(mesh, model), dtype=np.float32)
-    if probabilities.shape != (mesh.n_edges,):
-        raise GraphSeamError(f"the model returned {probabilities.shape} probabilities for {mesh.n_edges} edges")
-    return probabilities
-
-
 def _timed(fn, *args):
     """``(fn(*args), seconds it took)``: what the jobs hand back, so the stats panel can show where time goes."""
     start = time.perf_counter()
@@ -138,15 +128,11 @@ def predict_with_insight(mesh: Mesh, model) -> tuple[np.ndarray, tuple | None]:
     [Region])`` (``core.learn.familiarity``: how like the style set the mesh is, and where a correction would teach
     the model most), from one forward pass; else None. Uncertainty is measured at the model's tuned threshold."""
     from core.learn import familiarity
-    from core.learn import predict as core_predict
 
-    probabilities, embeddings = core_predict.predict_with_embeddings(mesh, model,
-                                                                     embed=model.familiarity is not None)
+    probabilities, found = familiarity.predict_and_assess(mesh, model, pp_tuning.params_for(model).threshold)
+    probabilities = np.asarray(probabilities, dtype=np.float32)
     if probabilities.shape != (mesh.n_edges,):
         raise GraphSeamError(f"the model returned {probabilities.shape} probabilities for {mesh.n_edges} edges")
-    carried = pp_tuning.carried_params(model)
-    threshold = carried.threshold if carried is not None else _PP_DEFAULTS.threshold
-    found = None if embeddings is None else familiarity.assess(mesh, model, probabilities, threshold, embeddings)
     return probabilities, None if found is None else (found, familiarity.teaching_regions(mesh, found))
 
 

@@ -45,7 +45,7 @@ class TeachingPanel(QtWidgets.QWidget):
             text = ("no prediction yet" if self.doc.model is None or self.doc.probabilities is None
                     else "the model carries no familiarity reference")
         else:
-            text = _summary_text(found)
+            text = found.line("the style set", sentences=True)
         style = WARNING_STYLE if found is not None and found.flagged else ""
         # Only what changed: a style sheet set again re-polishes the widget, tens of ms on the UI thread.
         if self.summary.styleSheet() != style:
@@ -67,10 +67,3 @@ class TeachingPanel(QtWidgets.QWidget):
         else:
             self.refresh()
 
-
-def _summary_text(found) -> str:
-    text = (f"Confidence {found.confidence:.0%}: {found.unfamiliar:.1%} of edges unlike the style set, "
-            f"{found.uncertain:.1%} uncertain.")
-    if found.flagged:
-        text += " This mesh is unlike the style set: correct a few seams and retrain."
-    return text

@@ -29,18 +29,15 @@ def write_probabilities(path, edges: np.ndarray, probabilities: np.ndarray) -> N
 
 
 def run(args) -> int:
-    from core.learn.familiarity import assess
+    from core.learn.familiarity import predict_and_assess
     from core.learn.infer import load_inference_model as load_model
-    from core.learn.predict import predict_with_embeddings
 
     model = load_model(args.model)
     mesh = load_mesh(args.mesh, group=args.group)
-    probabilities, embeddings = predict_with_embeddings(mesh, model, orders=args.orders,
-                                                        embed=model.familiarity is not None)
+    probabilities, found = predict_and_assess(mesh, model, args.threshold, args.orders)
     write_probabilities(args.out, mesh.edges, probabilities)
     n = int((probabilities >= args.threshold).sum())
     print(f"{mesh.n_edges} edges, {n} with seam probability >= {args.threshold:g}; wrote {args.out}")
-    found = None if embeddings is None else assess(mesh, model, probabilities, args.threshold, embeddings)
     if found is not None:
         print(f"{mesh.name}: {found.line()}")
     return 0

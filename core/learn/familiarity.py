@@ -18,6 +18,7 @@ first, for the app to step through. bench/results/familiarity.md has the figures
 from __future__ import annotations
 
 import io
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -157,13 +158,16 @@ class Assessment:
         return {"confidence": round(self.confidence, 4), "unfamiliar_edges": round(self.unfamiliar, 4),
                 "uncertain_edges": round(self.uncertain, 4), "unlike_training": bool(self.flagged)}
 
-    def line(self) -> str:
-        """One line for a terminal or a status bar."""
-        text = (f"confidence {self.confidence:.0%}: {self.unfamiliar:.1%} of edges unlike the training meshes, "
-                f"{self.uncertain:.1%} uncertain")
+    def line(self, reference: str = "the training meshes", sentences: bool = False) -> str:
+        """One line for a terminal, or with ``sentences`` capitalised sentences for a panel; ``reference`` names
+        what the mesh is compared with."""
+        clauses = [f"confidence {self.confidence:.0%}: {self.unfamiliar:.1%} of edges unlike {reference}, "
+                   f"{self.uncertain:.1%} uncertain"]
         if self.flagged:
-            text += " - this mesh is unlike the style set: correct a few seams and retrain"
-        return text
+            clauses.append("this mesh is unlike the style set: correct a few seams and retrain")
+        if not sentences:
+            return " - ".join(clauses)
+        return " ".join(c[0].upper() + c[1:] + "." for c in clauses)
 
 
 def uncertainty(probabilities: np.ndarray, threshold: float = 0.5) -> np.ndarray:
@@ -171,6 +175,27 @@ def uncertainty(probabilities: np.ndarray, threshold: float = 0.5) -> np.ndarray
     p = np.asarray(probabilities, np.float64)
     t = float(threshold)
     return np.clip(1.0 - np.where(p >= t, (p - t) / max(1 - t, 1e-9), (t - p) / max(t, 1e-9)), 0.0, 1.0)
+
+
+def predict_and_assess(mesh, model, threshold: float = 0.5, orders: int = 1,
+                       seconds: dict | None = None) -> tuple[np.ndarray, "Assessment | None"]:
+    """``(probabilities (E,) float32, Assessment or None)``: the model's prediction and, when it carries a
+    reference, the mesh's :class:`Assessment` from the same forward pass (``core.learn.predict
+    .predict_with_embeddings``); what the pipeline, ``graphseam predict``, the app and the bench call. ``seconds``
+    gets the wall time of ``"predict"`` and, when assessed, ``"familiarity"``."""
+    from core.learn.predict import predict_with_embeddings  # torch only for a model with a torch network
+
+    timings = {} if seconds is None else seconds
+    t = time.perf_counter()
+    probabilities, embeddings = predict_with_embeddings(mesh, model, orders=orders,
+                                                        embed=getattr(model, "familiarity", None) is not None)
+    timings["predict"] = time.perf_counter() - t
+    if embeddings is None:
+        return probabilities, None
+    t = time.perf_counter()
+    found = assess(mesh, model, probabilities, threshold, embeddings)
+    timings["familiarity"] = time.perf_counter() - t
+    return probabilities, found
 
 
 def assess(mesh, model, probabilities: np.ndarray, threshold: float = 0.5,
@@ -246,4 +271,4 @@ def teaching_regions(mesh, assessment: Assessment, top: int = 10, cutoff: float 
 
 
 __all__ = ["Assessment", "FILE", "FLAG_UNFAMILIAR", "Familiarity", "Region", "assess", "build", "edge_embeddings",
-           "teaching_regions", "teaching_value", "uncertainty"]
+           "predict_and_assess", "teaching_regions", "teaching_value", "uncertainty"]
